@@ -1,6 +1,9 @@
 add_library(armopt_dynamics
   src/model.cpp
   src/io.cpp
+  src/integrators.cpp
+  src/simulate.cpp
+  src/step.cpp
 )
 add_library(armopt::dynamics ALIAS armopt_dynamics)
 target_include_directories(armopt_dynamics PUBLIC

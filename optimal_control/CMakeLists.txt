@@ -1,6 +1,16 @@
-add_library(armopt_optimal_control INTERFACE)
+# Optimal control of any xdot = f(x, u): direct collocation (trapezoidal, Hermite-Simpson) solved
+# by Ipopt or NLopt. Knows nothing about arms (no dependency on armopt::dynamics).
+add_library(armopt_optimal_control
+  src/dynamics_interface.cpp
+  src/transcription.cpp
+  src/ipopt_solver.cpp
+  src/nlopt_solver.cpp
+)
 add_library(armopt::optimal_control ALIAS armopt_optimal_control)
-target_include_directories(armopt_optimal_control INTERFACE
+target_include_directories(armopt_optimal_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(armopt_optimal_control INTERFACE Eigen3::Eigen Ipopt::Ipopt NLopt::nlopt_cxx)
+# The public headers use Eigen only; Ipopt and NLopt stay behind the .cpp files.
+target_link_libraries(armopt_optimal_control
+  PUBLIC Eigen3::Eigen
+  PRIVATE Ipopt::Ipopt NLopt::nlopt_cxx $<BUILD_INTERFACE:armopt_warnings>)

@@ -1,1 +1,42 @@
-# tests
+include(GoogleTest)
+
+# One test executable per module: every tests/<module>/test_*.cpp is part of it (a new file needs
+# no edit here). Tests run under ctest, one process per test case.
+function(armopt_module_tests module)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/test_*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(armopt_${module}_tests ${sources})
+  target_link_libraries(armopt_${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main armopt_warnings)
+  target_include_directories(armopt_${module}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(armopt_${module}_tests PRIVATE
+    ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(armopt_${module}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
+endfunction()
+
+armopt_module_tests(dynamics armopt::dynamics)
+armopt_module_tests(optimal_control armopt::optimal_control armopt::dynamics)
+armopt_module_tests(identification armopt::identification armopt::dynamics)
+if(ARMOPT_BUILD_APPS)
+  armopt_module_tests(cli armopt::dynamics)
+  if(TARGET armopt_cli_tests)
+    add_dependencies(armopt_cli_tests armopt)
+    target_compile_definitions(armopt_cli_tests PRIVATE ARMOPT_EXE="$<TARGET_FILE:armopt>")
+  endif()
+endif()
+
+# The no-allocation proof compiles the dynamics sources itself, with EIGEN_RUNTIME_NO_MALLOC and
+# Eigen's assertions turned into exceptions, so the check is armed inside the library code too.
+add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp
+  ${PROJECT_SOURCE_DIR}/dynamics/src/model.cpp
+  ${PROJECT_SOURCE_DIR}/dynamics/src/io.cpp
+  ${PROJECT_SOURCE_DIR}/dynamics/src/step.cpp)
+target_include_directories(armopt_nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include)
+target_link_libraries(armopt_nomalloc_tests PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Ceres::ceres
+  GTest::gtest GTest::gtest_main)
+target_compile_definitions(armopt_nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+target_compile_options(armopt_nomalloc_tests PRIVATE
+  -include ${CMAKE_CURRENT_SOURCE_DIR}/nomalloc/eigen_assert_throws.hpp)
+gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)

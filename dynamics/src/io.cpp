@@ -1,5 +1,6 @@
 #include "armopt/dynamics/io.hpp"
 
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -34,7 +35,12 @@ std::vector<std::string> splitFields(const std::string& line) {
 bool parseDouble(const std::string& s, double& v) {
   if (s.empty()) return false;
   const char* begin = s.data();
-  if (*begin == '+') ++begin;
+  // from_chars takes no '+'; skip one, but only in front of a digit or '.' ("+-1" is no number).
+  if (*begin == '+') {
+    ++begin;
+    if (begin == s.data() + s.size() || !(std::isdigit(static_cast<unsigned char>(*begin)) || *begin == '.'))
+      return false;
+  }
   const auto res = std::from_chars(begin, s.data() + s.size(), v);
   return res.ec == std::errc() && res.ptr == s.data() + s.size();
 }

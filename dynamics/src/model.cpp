@@ -6,9 +6,12 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <vector>
 
 namespace armopt::dynamics {
 namespace {
@@ -33,10 +36,17 @@ double number(const json& j, const std::string& source, const std::string& key) 
   return v;
 }
 
+// "links[1].size (link 2)", 0 -> "links[1].size[0] (link 2)".
+std::string elementKey(const std::string& key, int k) {
+  const std::string index = "[" + std::to_string(k) + "]";
+  const auto suffix = key.find(" (");
+  return suffix == std::string::npos ? key + index : key.substr(0, suffix) + index + key.substr(suffix);
+}
+
 Eigen::Vector3d vector3(const json& j, const std::string& source, const std::string& key) {
   if (!j.is_array() || j.size() != 3) fail(source, "'" + key + "' must be an array of 3 numbers");
   Eigen::Vector3d v;
-  for (int k = 0; k < 3; ++k) v[k] = number(j[k], source, key + "[" + std::to_string(k) + "]");
+  for (int k = 0; k < 3; ++k) v[k] = number(j[k], source, elementKey(key, k));
   return v;
 }
 
@@ -99,7 +109,8 @@ Model modelFromJson(const json& j, const std::string& source) {
   for (std::size_t idx = 0; idx < links.size(); ++idx) {
     const int i = static_cast<int>(idx);
     const json& lj = links[idx];
-    if (!lj.is_object()) fail(source, "links[" + std::to_string(i) + "] must be an object");
+    if (!lj.is_object())
+      fail(source, "links[" + std::to_string(i) + "] (link " + std::to_string(i + 1) + ") must be an object");
     checkKeys(lj, {"density", "size", "axis", "a", "b", "pin"}, source,
               " in links[" + std::to_string(i) + "] (link " + std::to_string(i + 1) + ")");
     Link l;
@@ -110,8 +121,12 @@ Model modelFromJson(const json& j, const std::string& source) {
     l.size = vector3(lj["size"], source, linkKey(i, "size"));
     if ((l.size.array() <= 0.0).any()) fail(source, linkKey(i, "size") + " entries must be positive");
     const Eigen::Vector3d axis = vector3(lj["axis"], source, linkKey(i, "axis"));
-    if (!(axis.norm() > 0.0)) fail(source, linkKey(i, "axis") + " must be a non-zero vector");
-    l.axis = axis / axis.norm();
+    const double axis_norm = axis.norm();
+    if (!(axis_norm > 0.0)) fail(source, linkKey(i, "axis") + " must be a non-zero vector");
+    // An axis that is already unit to rounding (as every saved one is) is kept as written:
+    // dividing it by its computed norm again would move it by an ulp, and a saved model would
+    // not load back exactly.
+    l.axis = std::abs(axis_norm - 1.0) <= 4 * std::numeric_limits<double>::epsilon() ? axis : Eigen::Vector3d(axis / axis_norm);
     l.a = vector3(lj["a"], source, linkKey(i, "a"));
     l.b = vector3(lj["b"], source, linkKey(i, "b"));
     if (lj.contains("pin")) {
@@ -129,13 +144,15 @@ Model modelFromJson(const json& j, const std::string& source) {
       if (f.size() != m.links.size())
         fail(source, "'friction' as an array needs one entry per joint (" +
                          std::to_string(m.links.size()) + "), got " + std::to_string(f.size()));
-      for (std::size_t k = 0; k < f.size(); ++k)
-        m.friction.push_back(number(f[k], source, "friction[" + std::to_string(k) + "]"));
+      for (std::size_t k = 0; k < f.size(); ++k) {
+        const std::string key = "friction[" + std::to_string(k) + "] (joint " + std::to_string(k + 1) + ")";
+        m.friction.push_back(number(f[k], source, key));
+        if (m.friction.back() < 0.0) fail(source, "'" + key + "' must be >= 0");
+      }
     } else {
       m.friction.push_back(number(f, source, "friction"));
+      if (m.friction.back() < 0.0) fail(source, "'friction' must be >= 0");
     }
-    for (double k : m.friction)
-      if (k < 0.0) fail(source, "'friction' must be >= 0");
   }
   try {
     m.validate();
@@ -151,12 +168,57 @@ Model modelFromJson(const json& j, const std::string& source) {
 
 Model loadModel(const std::string& path) {
   std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open model file");
+  if (!in) throw std::invalid_argument(path + ": cannot open model file");
+  // The parser's position as a key path (e.g. links[1].density), so that an error the parser
+  // raises itself -- a number too large for a double, such as 1e999 -- names the key and the link.
+  struct Level {
+    bool array;
+    int index;
+    std::string key;
+  };
+  std::vector<Level> levels;
+  auto track = [&levels](int, json::parse_event_t event, json& parsed) {
+    auto nextElement = [&levels] {
+      if (!levels.empty() && levels.back().array) ++levels.back().index;
+    };
+    switch (event) {
+      case json::parse_event_t::object_start: nextElement(); levels.push_back({false, -1, ""}); break;
+      case json::parse_event_t::array_start: nextElement(); levels.push_back({true, -1, ""}); break;
+      case json::parse_event_t::object_end:
+      case json::parse_event_t::array_end:
+        if (!levels.empty()) levels.pop_back();
+        break;
+      case json::parse_event_t::key:
+        if (!levels.empty() && parsed.is_string()) levels.back().key = parsed.get<std::string>();
+        break;
+      case json::parse_event_t::value: nextElement(); break;
+    }
+    return true;
+  };
+  auto where = [&levels] {
+    std::string p;
+    for (std::size_t k = 0; k < levels.size(); ++k) {
+      const bool last = k + 1 == levels.size();
+      if (levels[k].array)
+        p += "[" + std::to_string(levels[k].index + (last ? 1 : 0)) + "]";  // the element being read
+      else
+        p += (p.empty() ? "" : ".") + levels[k].key;
+    }
+    if (p.rfind("links[", 0) == 0) {
+      const auto close = p.find(']');
+      const int link = std::stoi(p.substr(6, close - 6)) + 1;
+      p += " (link " + std::to_string(link) + ")";
+    }
+    return p;
+  };
   json j;
   try {
-    j = json::parse(in);
+    j = json::parse(in, track);
   } catch (const json::parse_error& e) {
     throw std::invalid_argument(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  } catch (const json::exception& e) {
+    throw std::invalid_argument(path + ": not valid JSON at '" + where() + "' (" + std::string(e.what()) +
+                                "): numbers must be finite doubles");
   }
   return modelFromJson(j, path);
 }

@@ -1,10 +1,14 @@
 // Forward dynamics in reduced coordinates: the articulated-body algorithm, the fast path.
 //
-// Source: R. Featherstone, Rigid Body Dynamics Algorithms, Springer 2008, Table 7.1 (ABA), written
-// in link frames at the centres of mass with spatial vectors ordered [angular; linear]. Gravity
-// enters as a fictitious upward acceleration of the base. O(n) in the number of links.
+// Source: R. Featherstone, Rigid Body Dynamics Algorithms, Springer 2008, Table 7.1 (ABA), here in
+// world coordinates (spatial vectors [angular; linear] about the world origin), as Pinocchio's
+// aba does: the motion subspaces move with the links but the articulated inertias and bias forces
+// of the children add to their parents' without any change of frame, which removes the 6x6
+// inertia transform per link. Gravity enters as a fictitious upward acceleration of the base.
+// O(n) in the number of links.
 //
 // Returns data.qdd: the joint accelerations of  M(q) qdd + b(q, qd) = u - k qd.
+// Also leaves data.R_in0, data.o_in0 (and R_in_parent, o_in_parent) as forwardKinematics would.
 // Uses the inertial parameters and friction held in `data` (see setParameters).
 #pragma once
 

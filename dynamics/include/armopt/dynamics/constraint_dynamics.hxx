@@ -3,7 +3,6 @@
 #include "armopt/dynamics/kinematics.hpp"
 #include "armopt/dynamics/spatial.hxx"
 
-#include <Eigen/QR>
 
 namespace armopt::dynamics {
 namespace detail {
@@ -99,33 +98,40 @@ const typename DataTpl<S>::VecX& constraintDynamics(const Model& model, DataTpl<
                                                     const Eigen::MatrixBase<VecQ>& q,
                                                     const Eigen::MatrixBase<VecV>& qd,
                                                     const Eigen::MatrixBase<VecU>& u) {
-  using Mat65 = Eigen::Matrix<S, 6, 5>;
+  using Vec3 = typename DataTpl<S>::Vec3;
   using Vec6 = typename DataTpl<S>::Vec6;
-  using Mat6 = typename DataTpl<S>::Mat6;
+  using Mat3 = typename DataTpl<S>::Mat3;
+  using Mat65 = Eigen::Matrix<S, 6, 5>;
   const int n = data.n;
   detail::constraintRows(model, data, q, qd, u);
-  Eigen::HouseholderQR<Mat65> qr;
   for (int i = n - 1; i >= 0; --i) {
-    auto& G = data.C[i];  // becomes C_i + B_i Z_(i+1): the rows in terms of qdd and y_i only
+    const Link& l = model.links[i];
+    auto& G = data.C[i];  // becomes C_i + B_i Z_(i+1): link i's rows in terms of qdd and y_i only
     Vec6 g = data.hrow[i];
     if (i + 1 < n) {
       const Mat65 B = detail::childLoadBlock(model, data, i);
       G.noalias() += B * data.Z[i + 1];
       g.noalias() -= B * data.z[i + 1];
     }
-    qr.compute(detail::ownLoadBlock(model, data, i));
-    // Q^T [G g]: rows 0..4 give R y_i = (Q^T g) - (Q^T G) qdd; row 5 is free of y_i.
-    const Mat6 Qt = qr.householderQ().transpose();
-    data.work6.noalias() = Qt * G;
-    G = data.work6;
-    g = Qt * g;
-    data.M.row(i) = G.row(5);
-    data.rhs[i] = g[5];
-    const auto Rtri = qr.matrixQR().template topLeftCorner<5, 5>().template triangularView<Eigen::Upper>();
-    data.z[i] = g.template head<5>();
-    Rtri.solveInPlace(data.z[i]);
-    data.Z[i] = -G.template topRows<5>();
-    Rtri.solveInPlace(data.Z[i]);
+    // Link i's block in y_i = (f_i, r_i) is [-R_(i-1)^0 / m, 0; -p^ R^T, -R^T S] (ownLoadBlock).
+    // Its pivots are orthogonal, so the elimination is exact and perfectly conditioned:
+    // Newton rows:  f_i = m R_(i-1)^0^T (G_N qdd - g_N);
+    // Euler rows, with f_i substituted: -R^T S r_i + H qdd = eta, H = G_E - m p^ R_i^0^T G_N,
+    //   eta = g_E - m p^ R_i^0^T g_N; multiplied by R and projected on the orthonormal basis
+    //   [S | axis] of frame i-1: r_i = S^T R (H qdd - eta) and, along the axis (R^T axis = axis),
+    //   the one row free of loads, axis^T H qdd = axis^T eta.
+    const S m = data.mass[i];
+    const Mat3 Rp0t = i == 0 ? Mat3(Mat3::Identity()) : Mat3(data.R_in0[i - 1].transpose());
+    const Mat3 mPR0t = m * spatial::skew<S>((l.pin - l.a - l.b).template cast<S>()) * data.R_in0[i].transpose();
+    data.work6.template topRows<3>().noalias() = G.template bottomRows<3>() - mPR0t * G.template topRows<3>();  // H
+    const Vec3 eta = g.template tail<3>() - mPR0t * g.template head<3>();
+    const Eigen::Matrix<S, 2, 3> StR = reactionBasis(l.axis).transpose() * data.R_in_parent[i];
+    data.Z[i].template topRows<3>().noalias() = m * Rp0t * G.template topRows<3>();
+    data.z[i].template head<3>() = -m * (Rp0t * g.template head<3>());
+    data.Z[i].template bottomRows<2>().noalias() = StR * data.work6.template topRows<3>();
+    data.z[i].template tail<2>() = -(StR * eta);
+    data.M.row(i).noalias() = l.axis.transpose() * data.work6.template topRows<3>();
+    data.rhs[i] = l.axis.dot(eta);
   }
   data.lu.compute(data.M);
   data.qdd = data.lu.solve(data.rhs);

@@ -1,0 +1,30 @@
+#pragma once
+// NLopt back end for the same transcription, as a cross-check on small problems: dense
+// gradients, fixed variables (x(0), fixed entries of x(T)) eliminated.
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "armopt/optimal_control/result.hpp"
+#include "armopt/optimal_control/transcription.hpp"
+
+namespace armopt::optimal_control {
+
+struct NloptOptions {
+  /// "LD_SLSQP", or "AUGLAG" (augmented Lagrangian with LD_LBFGS for the subproblems).
+  std::string algorithm = "LD_SLSQP";
+  double ftol_rel = 1e-14;
+  double xtol_rel = 1e-10;
+  /// Tolerance NLopt is given for every constraint.
+  double constraint_tol = 1e-8;
+  /// Success needs every bound and constraint satisfied to this (unscaled).
+  double feasibility_tol = 1e-6;
+  int max_eval = 20000;
+  double max_seconds = 60.0;
+};
+
+Result solve_nlopt(const Transcription& transcription, const Eigen::VectorXd& z0,
+                   const NloptOptions& options = {});
+
+}  // namespace armopt::optimal_control

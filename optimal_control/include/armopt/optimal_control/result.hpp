@@ -1,0 +1,41 @@
+#pragma once
+// The outcome of a solve, common to the Ipopt and NLopt back ends (see design.md, "Summary JSON").
+
+#include <string>
+
+#include <Eigen/Core>
+
+#include "armopt/optimal_control/problem.hpp"
+
+namespace armopt::optimal_control {
+
+struct Result {
+  std::string solver;      // "ipopt" or "nlopt LD_SLSQP", "nlopt AUGLAG+LD_LBFGS"
+  /// Ipopt: its ApplicationReturnStatus as text ("Solve_Succeeded", "Infeasible_Problem_Detected",
+  /// ...); NLopt: nlopt_result_to_string ("FTOL_REACHED", "ROUNDOFF_LIMITED", ...).
+  std::string status;
+  /// Ipopt: its SolverReturn as text ("SUCCESS", "LOCAL_INFEASIBILITY", ...); NLopt: a note.
+  std::string detail;
+  /// Ipopt: Solve_Succeeded or Solved_To_Acceptable_Level. NLopt: a converged return code and
+  /// every constraint satisfied to the back end's feasibility tolerance.
+  bool success = false;
+  double cost = 0.0;
+  /// Ipopt: iterations; NLopt: objective evaluations (NLopt counts nothing else).
+  int iterations = 0;
+  /// Wall time of the whole solve (set-up included).
+  double solve_seconds = 0.0;
+  double duration = 0.0;    // T
+  Trajectory trajectory;    // all nodes, with times
+  double max_defect = 0.0;  // largest |defect|, unscaled (state units)
+  double max_violation = 0.0;  // largest violation of any constraint or bound, unscaled
+  int variables = 0;
+  int constraints = 0;
+  /// How second derivatives were obtained: "exact", "exact cost; dynamics second derivatives by
+  /// central differences of the jacobian", "limited-memory" (BFGS), or "none".
+  std::string hessian;
+  // The solution and its multipliers (for a warm start): z, lambda (per constraint) and the
+  // bound multipliers z_lower, z_upper (Ipopt only; NLopt leaves them empty).
+  Eigen::VectorXd z, lambda, z_lower, z_upper;
+};
+
+}  // namespace armopt::optimal_control

@@ -1,0 +1,244 @@
+#include "armopt/optimal_control/ipopt_solver.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <exception>
+#include <stdexcept>
+
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+#include "solution.hpp"
+
+namespace armopt::optimal_control {
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+const char* status_name(Ipopt::ApplicationReturnStatus s) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded: return "Solve_Succeeded";
+    case Ipopt::Solved_To_Acceptable_Level: return "Solved_To_Acceptable_Level";
+    case Ipopt::Infeasible_Problem_Detected: return "Infeasible_Problem_Detected";
+    case Ipopt::Search_Direction_Becomes_Too_Small: return "Search_Direction_Becomes_Too_Small";
+    case Ipopt::Diverging_Iterates: return "Diverging_Iterates";
+    case Ipopt::User_Requested_Stop: return "User_Requested_Stop";
+    case Ipopt::Feasible_Point_Found: return "Feasible_Point_Found";
+    case Ipopt::Maximum_Iterations_Exceeded: return "Maximum_Iterations_Exceeded";
+    case Ipopt::Restoration_Failed: return "Restoration_Failed";
+    case Ipopt::Error_In_Step_Computation: return "Error_In_Step_Computation";
+    case Ipopt::Maximum_CpuTime_Exceeded: return "Maximum_CpuTime_Exceeded";
+    case Ipopt::Not_Enough_Degrees_Of_Freedom: return "Not_Enough_Degrees_Of_Freedom";
+    case Ipopt::Invalid_Problem_Definition: return "Invalid_Problem_Definition";
+    case Ipopt::Invalid_Option: return "Invalid_Option";
+    case Ipopt::Invalid_Number_Detected: return "Invalid_Number_Detected";
+    case Ipopt::Unrecoverable_Exception: return "Unrecoverable_Exception";
+    case Ipopt::NonIpopt_Exception_Thrown: return "NonIpopt_Exception_Thrown";
+    case Ipopt::Insufficient_Memory: return "Insufficient_Memory";
+    case Ipopt::Internal_Error: return "Internal_Error";
+  }
+  return "Unknown_Status";
+}
+
+const char* solver_return_name(Ipopt::SolverReturn s) {
+  switch (s) {
+    case Ipopt::SUCCESS: return "SUCCESS";
+    case Ipopt::MAXITER_EXCEEDED: return "MAXITER_EXCEEDED";
+    case Ipopt::CPUTIME_EXCEEDED: return "CPUTIME_EXCEEDED";
+    case Ipopt::STOP_AT_TINY_STEP: return "STOP_AT_TINY_STEP";
+    case Ipopt::STOP_AT_ACCEPTABLE_POINT: return "STOP_AT_ACCEPTABLE_POINT";
+    case Ipopt::LOCAL_INFEASIBILITY: return "LOCAL_INFEASIBILITY";
+    case Ipopt::USER_REQUESTED_STOP: return "USER_REQUESTED_STOP";
+    case Ipopt::FEASIBLE_POINT_FOUND: return "FEASIBLE_POINT_FOUND";
+    case Ipopt::DIVERGING_ITERATES: return "DIVERGING_ITERATES";
+    case Ipopt::RESTORATION_FAILURE: return "RESTORATION_FAILURE";
+    case Ipopt::ERROR_IN_STEP_COMPUTATION: return "ERROR_IN_STEP_COMPUTATION";
+    case Ipopt::INVALID_NUMBER_DETECTED: return "INVALID_NUMBER_DETECTED";
+    case Ipopt::TOO_FEW_DEGREES_OF_FREEDOM: return "TOO_FEW_DEGREES_OF_FREEDOM";
+    case Ipopt::INVALID_OPTION: return "INVALID_OPTION";
+    case Ipopt::OUT_OF_MEMORY: return "OUT_OF_MEMORY";
+    case Ipopt::INTERNAL_ERROR: return "INTERNAL_ERROR";
+    case Ipopt::UNASSIGNED: return "UNASSIGNED";
+  }
+  return "UNKNOWN";
+}
+
+// Ipopt treats |bound| >= 1e19 (nlp_*_bound_inf) as no bound.
+double ipopt_bound(double b) { return std::clamp(b, -1e20, 1e20); }
+
+using ConstMap = Eigen::Map<const Eigen::VectorXd>;
+using Map = Eigen::Map<Eigen::VectorXd>;
+
+class TranscriptionNlp : public Ipopt::TNLP {
+ public:
+  TranscriptionNlp(const Transcription& tr, const Eigen::VectorXd& z0, Eigen::VectorXd g_scaling, bool exact_hessian)
+      : tr_(tr), z0_(z0), g_scaling_(std::move(g_scaling)), exact_hessian_(exact_hessian) {}
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& index_style) override {
+    n = tr_.num_variables();
+    m = tr_.num_constraints();
+    nnz_jac_g = static_cast<Index>(tr_.jacobian_rows().size());
+    nnz_h_lag = exact_hessian_ ? static_cast<Index>(tr_.hessian_rows().size()) : 0;
+    index_style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) override {
+    Map zl(x_l, n), zu(x_u, n), gl(g_l, m), gu(g_u, m);
+    tr_.variable_bounds(zl, zu);
+    tr_.constraint_bounds(gl, gu);
+    zl = zl.unaryExpr(&ipopt_bound);
+    zu = zu.unaryExpr(&ipopt_bound);
+    gl = gl.unaryExpr(&ipopt_bound);
+    gu = gu.unaryExpr(&ipopt_bound);
+    return true;
+  }
+
+  bool get_scaling_parameters(Number& obj_scaling, bool& use_x_scaling, Index /*n*/, Number* /*x_scaling*/,
+                              bool& use_g_scaling, Index m, Number* g_scaling) override {
+    obj_scaling = 1.0;
+    use_x_scaling = false;
+    use_g_scaling = g_scaling_.size() == m;
+    if (use_g_scaling) Map(g_scaling, m) = g_scaling_;
+    return true;
+  }
+
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* /*z_L*/, Number* /*z_U*/,
+                          Index /*m*/, bool init_lambda, Number* /*lambda*/) override {
+    if (init_z || init_lambda) return false;  // no warm start of the multipliers (yet)
+    if (init_x) Map(x, n) = z0_;
+    return true;
+  }
+
+  bool eval_f(Index n, const Number* x, bool /*new_x*/, Number& obj_value) override {
+    return guarded([&] { obj_value = tr_.cost(ConstMap(x, n)); });
+  }
+
+  bool eval_grad_f(Index n, const Number* x, bool /*new_x*/, Number* grad_f) override {
+    return guarded([&] { tr_.cost_gradient(ConstMap(x, n), Map(grad_f, n)); });
+  }
+
+  bool eval_g(Index n, const Number* x, bool /*new_x*/, Index m, Number* g) override {
+    return guarded([&] { tr_.constraints(ConstMap(x, n), Map(g, m)); });
+  }
+
+  bool eval_jac_g(Index n, const Number* x, bool /*new_x*/, Index /*m*/, Index nele_jac, Index* iRow, Index* jCol,
+                  Number* values) override {
+    if (values == nullptr) {
+      std::copy(tr_.jacobian_rows().begin(), tr_.jacobian_rows().end(), iRow);
+      std::copy(tr_.jacobian_cols().begin(), tr_.jacobian_cols().end(), jCol);
+      return true;
+    }
+    return guarded([&] { tr_.jacobian_values(ConstMap(x, n), Map(values, nele_jac)); });
+  }
+
+  bool eval_h(Index n, const Number* x, bool /*new_x*/, Number obj_factor, Index m, const Number* lambda,
+              bool /*new_lambda*/, Index nele_hess, Index* iRow, Index* jCol, Number* values) override {
+    if (!exact_hessian_) return false;
+    if (values == nullptr) {
+      std::copy(tr_.hessian_rows().begin(), tr_.hessian_rows().end(), iRow);
+      std::copy(tr_.hessian_cols().begin(), tr_.hessian_cols().end(), jCol);
+      return true;
+    }
+    return guarded(
+        [&] { tr_.hessian_values(ConstMap(x, n), obj_factor, ConstMap(lambda, m), Map(values, nele_hess)); });
+  }
+
+  void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number* z_L, const Number* z_U,
+                         Index m, const Number* /*g*/, const Number* lambda, Number /*obj_value*/,
+                         const Ipopt::IpoptData* /*ip_data*/, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+    finalized = true;
+    solver_return = status;
+    z = ConstMap(x, n);
+    z_lower = ConstMap(z_L, n);
+    z_upper = ConstMap(z_U, n);
+    lambda_ = ConstMap(lambda, m);
+  }
+
+  bool finalized = false;
+  Ipopt::SolverReturn solver_return = Ipopt::UNASSIGNED;
+  Eigen::VectorXd z, z_lower, z_upper, lambda_;
+  std::string error;  // first exception thrown by a callback
+
+ private:
+  template <class F>
+  bool guarded(F&& f) {
+    try {
+      f();
+      return true;
+    } catch (const std::exception& e) {
+      if (error.empty()) error = e.what();
+      return false;
+    }
+  }
+
+  const Transcription& tr_;
+  Eigen::VectorXd z0_;
+  Eigen::VectorXd g_scaling_;
+  bool exact_hessian_;
+};
+
+}  // namespace
+
+Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const IpoptOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  if (z0.size() != tr.num_variables())
+    throw std::invalid_argument("solve_ipopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
+                                std::to_string(tr.num_variables()));
+  const bool exact = options.hessian == "exact";
+  if (!exact && options.hessian != "limited-memory")
+    throw std::invalid_argument("solve_ipopt: hessian must be \"exact\" or \"limited-memory\", got \"" +
+                                options.hessian + "\"");
+  std::string scaling_method;
+  if (options.scaling == "defects") scaling_method = "user-scaling";
+  else if (options.scaling == "gradient-based" || options.scaling == "none") scaling_method = options.scaling;
+  else
+    throw std::invalid_argument("solve_ipopt: scaling must be \"defects\", \"gradient-based\" or \"none\", got \"" +
+                                options.scaling + "\"");
+
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  Ipopt::SmartPtr<Ipopt::OptionsList> o = app->Options();
+  bool ok = o->SetIntegerValue("print_level", options.print_level);
+  if (options.print_level <= 0) ok = o->SetStringValue("sb", "yes") && ok;  // no banner
+  ok = o->SetNumericValue("tol", options.tol) && ok;
+  ok = o->SetIntegerValue("max_iter", options.max_iter) && ok;
+  ok = o->SetStringValue("linear_solver", options.linear_solver) && ok;
+  ok = o->SetStringValue("hessian_approximation", exact ? "exact" : "limited-memory") && ok;
+  ok = o->SetStringValue("nlp_scaling_method", scaling_method) && ok;
+  for (const auto& [k, v] : options.string_options) ok = o->SetStringValue(k, v) && ok;
+  for (const auto& [k, v] : options.numeric_options) ok = o->SetNumericValue(k, v) && ok;
+  for (const auto& [k, v] : options.integer_options) ok = o->SetIntegerValue(k, v) && ok;
+  if (!ok) throw std::invalid_argument("solve_ipopt: Ipopt refused an option (see its message above)");
+
+  Eigen::VectorXd scaling;
+  if (options.scaling == "defects") scaling = tr.constraint_scaling(z0);
+  Ipopt::SmartPtr<TranscriptionNlp> nlp = new TranscriptionNlp(tr, z0, scaling, exact);
+
+  Result r;
+  r.solver = "ipopt";
+  // An empty file name: no ipopt.opt is read from the working directory.
+  Ipopt::ApplicationReturnStatus status = app->Initialize("");
+  if (status == Ipopt::Solve_Succeeded) status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
+
+  r.status = status_name(status);
+  r.detail = solver_return_name(nlp->solver_return);
+  if (!nlp->error.empty()) r.detail += "; callback error: " + nlp->error;
+  r.success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+  if (Ipopt::IsValid(app->Statistics())) r.iterations = app->Statistics()->IterationCount();
+  r.hessian = exact ? detail::exact_hessian_note(tr) : "limited-memory";
+  if (nlp->finalized) {
+    r.z = nlp->z;
+    r.lambda = nlp->lambda_;
+    r.z_lower = nlp->z_lower;
+    r.z_upper = nlp->z_upper;
+  } else {
+    r.z = z0;
+  }
+  detail::complete(tr, r);
+  r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+}  // namespace armopt::optimal_control

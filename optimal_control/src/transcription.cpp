@@ -1,0 +1,503 @@
+#include "armopt/optimal_control/transcription.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <utility>
+
+namespace armopt::optimal_control {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+[[noreturn]] void fail(const std::string& what) { throw std::invalid_argument("optimal_control: " + what); }
+
+// An empty bound vector means unbounded; otherwise it must have n entries.
+Eigen::VectorXd bound_or_inf(const Eigen::VectorXd& v, Eigen::Index n, double inf, const char* name) {
+  if (v.size() == 0) return Eigen::VectorXd::Constant(n, inf);
+  if (v.size() != n) fail(std::string(name) + " has " + std::to_string(v.size()) + " entries, expected " + std::to_string(n));
+  for (Eigen::Index i = 0; i < n; ++i)
+    if (std::isnan(v(i))) fail(std::string(name) + "[" + std::to_string(i) + "] is NaN");
+  return v;
+}
+
+void check_order(const Eigen::VectorXd& lo, const Eigen::VectorXd& hi, const char* name) {
+  for (Eigen::Index i = 0; i < lo.size(); ++i)
+    if (lo(i) > hi(i)) fail(std::string(name) + " bounds [" + std::to_string(i) + "]: lower > upper");
+}
+
+}  // namespace
+
+Mesh::Mesh(int intervals) {
+  if (intervals < 1) fail("a mesh needs at least one interval, got " + std::to_string(intervals));
+  fractions.assign(static_cast<std::size_t>(intervals), 1.0 / intervals);
+}
+
+Mesh::Mesh(std::vector<double> weights) : fractions(std::move(weights)) {
+  if (fractions.empty()) fail("a mesh needs at least one interval");
+  double sum = 0.0;
+  for (double w : fractions) {
+    if (!(w > 0.0) || !std::isfinite(w)) fail("mesh interval weights must be positive and finite");
+    sum += w;
+  }
+  for (double& w : fractions) w /= sum;
+}
+
+// Per-node values of the dynamics (and path constraint) at one z.
+struct Transcription::NodeData {
+  Eigen::MatrixXd f;       // nx x M
+  Eigen::MatrixXd A, B;    // nx x (nx M), nx x (nu M): node j in columns [j nx, (j+1) nx)
+  Eigen::MatrixXd g;       // ng x M
+  Eigen::MatrixXd Gx, Gu;  // ng x (nx M), ng x (nu M)
+};
+
+Transcription::Transcription(const ContinuousDynamics& dynamics, Problem problem, Mesh mesh,
+                             const PathConstraint* path, Scheme scheme)
+    : dynamics_(&dynamics),
+      path_(path),
+      problem_(std::move(problem)),
+      mesh_(std::move(mesh)),
+      scheme_(std::move(scheme)),
+      nx_(dynamics.nx()),
+      nu_(dynamics.nu()),
+      ng_(path ? path->ng() : 0),
+      p_(scheme_.nodes_per_interval) {
+  if (nx_ < 1 || nu_ < 0) fail("dynamics must have nx >= 1 and nu >= 0");
+  Problem& P = problem_;
+  if (P.initial_state.size() != nx_)
+    fail("initial_state has " + std::to_string(P.initial_state.size()) + " entries, expected nx = " + std::to_string(nx_));
+  if (!P.initial_state.allFinite()) fail("initial_state must be finite (it is fixed)");
+  if (P.final_state.size() == 0) P.final_state = Eigen::VectorXd::Constant(nx_, kNaN);
+  if (P.final_state.size() != nx_)
+    fail("final_state has " + std::to_string(P.final_state.size()) + " entries, expected nx = " + std::to_string(nx_));
+  for (Eigen::Index i = 0; i < nx_; ++i)
+    if (std::isinf(P.final_state(i))) fail("final_state[" + std::to_string(i) + "] is infinite (use NaN for free)");
+  P.x_lower = bound_or_inf(P.x_lower, nx_, -kInf, "x_lower");
+  P.x_upper = bound_or_inf(P.x_upper, nx_, kInf, "x_upper");
+  P.u_lower = bound_or_inf(P.u_lower, nu_, -kInf, "u_lower");
+  P.u_upper = bound_or_inf(P.u_upper, nu_, kInf, "u_upper");
+  check_order(P.x_lower, P.x_upper, "state");
+  check_order(P.u_lower, P.u_upper, "control");
+  for (Eigen::Index i = 0; i < nx_; ++i) {
+    if (P.initial_state(i) < P.x_lower(i) || P.initial_state(i) > P.x_upper(i))
+      fail("initial_state[" + std::to_string(i) + "] lies outside the state bounds");
+    const double xf = P.final_state(i);
+    if (!std::isnan(xf) && (xf < P.x_lower(i) || xf > P.x_upper(i)))
+      fail("final_state[" + std::to_string(i) + "] lies outside the state bounds");
+  }
+  if (P.free_time) {
+    FreeTime& ft = *P.free_time;
+    if (!(ft.min >= 0.0) || !(ft.max > 0.0) || !(ft.min <= ft.max) || !std::isfinite(ft.max))
+      fail("free final time needs finite bounds 0 <= min <= max, max > 0");
+    if (std::isnan(ft.guess)) ft.guess = 0.5 * (ft.min + ft.max);
+    ft.guess = std::clamp(ft.guess, std::max(ft.min, 1e-12), ft.max);
+  } else if (!(P.duration > 0.0) || !std::isfinite(P.duration)) {
+    fail("duration must be positive and finite");
+  }
+  for (double w : {P.cost.effort, P.cost.time, P.cost.peak})
+    if (!(w >= 0.0) || !std::isfinite(w)) fail("cost weights must be finite and >= 0");
+
+  pattern_ = dynamics.jacobian_pattern();
+  if (pattern_.rows() != nx_ || pattern_.cols() != nx_ + nu_) fail("jacobian_pattern() must be nx x (nx + nu)");
+  if (path_) {
+    path_lower_.resize(ng_);
+    path_upper_.resize(ng_);
+    path_->bounds(path_lower_, path_upper_);
+    check_order(path_lower_, path_upper_, "path constraint");
+  }
+
+  const int M = nodes();
+  n_ = M * (nx_ + nu_);
+  if (free_time()) time_index_ = n_++;
+  if (P.cost.peak > 0.0 && nu_ > 0) peak_index_ = n_++;
+  defect_rows_ = intervals() * static_cast<int>(scheme_.defects.size()) * nx_;
+  path_row0_ = defect_rows_;
+  peak_row0_ = path_row0_ + M * ng_;
+  m_ = peak_row0_ + (has_peak() ? 2 * nu_ * M : 0);
+
+  // Node time fractions and cost quadrature weights (integral of L = T sum_j c_j L_j).
+  node_fraction_.resize(M);
+  quad_weight_ = Eigen::VectorXd::Zero(M);
+  double t0 = 0.0;
+  for (int k = 0; k < intervals(); ++k) {
+    const double tau = mesh_.fractions[static_cast<std::size_t>(k)];
+    for (int o = 0; o <= p_; ++o) quad_weight_(k * p_ + o) += tau * scheme_.quadrature[static_cast<std::size_t>(o)];
+    for (int o = 0; o < p_; ++o) node_fraction_(k * p_ + o) = t0 + tau * o / p_;
+    t0 += tau;
+  }
+  node_fraction_(M - 1) = 1.0;
+
+  const int nnz = assemble_jacobian(nullptr, 1.0, nullptr, nullptr, nullptr);
+  jac_rows_.resize(static_cast<std::size_t>(nnz));
+  jac_cols_.resize(static_cast<std::size_t>(nnz));
+  assemble_jacobian(nullptr, 1.0, jac_rows_.data(), jac_cols_.data(), nullptr);
+
+  const int nz = nx_ + nu_;
+  for (int j = 0; j < M; ++j)
+    for (int r = 0; r < nz; ++r)
+      for (int c = 0; c <= r; ++c) {
+        hes_rows_.push_back(state_index(j) + r);
+        hes_cols_.push_back(state_index(j) + c);
+      }
+  if (free_time())
+    for (int j = 0; j < M; ++j)
+      for (int c = 0; c < nz; ++c) {
+        hes_rows_.push_back(time_index_);
+        hes_cols_.push_back(state_index(j) + c);
+      }
+}
+
+double Transcription::final_time(const ConstVectorRef& z) const {
+  if (z.size() != n_) fail("decision vector has " + std::to_string(z.size()) + " entries, expected " + std::to_string(n_));
+  return free_time() ? z(time_index_) : problem_.duration;
+}
+
+Eigen::VectorXd Transcription::node_times(const ConstVectorRef& z) const { return final_time(z) * node_fraction_; }
+
+Transcription::NodeData Transcription::evaluate_nodes(const ConstVectorRef& z, bool derivatives) const {
+  final_time(z);  // checks the size
+  const int M = nodes();
+  NodeData d;
+  d.f.resize(nx_, M);
+  d.g.resize(ng_, M);
+  if (derivatives) {
+    d.A.resize(nx_, nx_ * M);
+    d.B.resize(nx_, nu_ * M);
+    d.Gx.resize(ng_, nx_ * M);
+    d.Gu.resize(ng_, nu_ * M);
+  }
+  for (int j = 0; j < M; ++j) {
+    const auto x = z.segment(state_index(j), nx_);
+    const auto u = z.segment(control_index(j), nu_);
+    if (derivatives) {
+      dynamics_->jacobian(x, u, d.f.col(j), d.A.middleCols(j * nx_, nx_), d.B.middleCols(j * nu_, nu_));
+      if (path_) path_->jacobian(x, u, d.g.col(j), d.Gx.middleCols(j * nx_, nx_), d.Gu.middleCols(j * nu_, nu_));
+    } else {
+      dynamics_->eval(x, u, d.f.col(j));
+      if (path_) path_->eval(x, u, d.g.col(j));
+    }
+  }
+  return d;
+}
+
+void Transcription::variable_bounds(VectorRef lower, VectorRef upper) const {
+  const Problem& P = problem_;
+  for (int j = 0; j < nodes(); ++j) {
+    lower.segment(state_index(j), nx_) = P.x_lower;
+    upper.segment(state_index(j), nx_) = P.x_upper;
+    lower.segment(control_index(j), nu_) = P.u_lower;
+    upper.segment(control_index(j), nu_) = P.u_upper;
+  }
+  lower.segment(state_index(0), nx_) = P.initial_state;
+  upper.segment(state_index(0), nx_) = P.initial_state;
+  const int last = state_index(nodes() - 1);
+  for (int i = 0; i < nx_; ++i)
+    if (!std::isnan(P.final_state(i))) lower(last + i) = upper(last + i) = P.final_state(i);
+  if (free_time()) {
+    lower(time_index_) = P.free_time->min;
+    upper(time_index_) = P.free_time->max;
+  }
+  if (has_peak()) {
+    lower(peak_index_) = 0.0;
+    upper(peak_index_) = kInf;
+  }
+}
+
+void Transcription::constraint_bounds(VectorRef lower, VectorRef upper) const {
+  lower.head(defect_rows_).setZero();
+  upper.head(defect_rows_).setZero();
+  for (int j = 0; j < nodes(); ++j) {
+    lower.segment(path_row0_ + j * ng_, ng_) = path_lower_;
+    upper.segment(path_row0_ + j * ng_, ng_) = path_upper_;
+  }
+  if (has_peak())
+    for (int r = peak_row0_; r < m_; r += 2) {  // u_i - s <= 0, u_i + s >= 0
+      lower(r) = -kInf;
+      upper(r) = 0.0;
+      lower(r + 1) = 0.0;
+      upper(r + 1) = kInf;
+    }
+}
+
+double Transcription::cost(const ConstVectorRef& z) const {
+  const double T = final_time(z);
+  double effort = 0.0;
+  for (int j = 0; j < nodes(); ++j) effort += quad_weight_(j) * z.segment(control_index(j), nu_).squaredNorm();
+  double J = problem_.cost.effort * T * effort + problem_.cost.time * T;
+  if (has_peak()) J += problem_.cost.peak * z(peak_index_);
+  return J;
+}
+
+void Transcription::cost_gradient(const ConstVectorRef& z, VectorRef grad) const {
+  const double T = final_time(z);
+  const double we = problem_.cost.effort;
+  grad.setZero();
+  double effort = 0.0;
+  for (int j = 0; j < nodes(); ++j) {
+    const auto u = z.segment(control_index(j), nu_);
+    grad.segment(control_index(j), nu_) = (2.0 * we * T * quad_weight_(j)) * u;
+    effort += quad_weight_(j) * u.squaredNorm();
+  }
+  if (free_time()) grad(time_index_) = we * effort + problem_.cost.time;
+  if (has_peak()) grad(peak_index_) = problem_.cost.peak;
+}
+
+void Transcription::defects(const ConstVectorRef& z, const NodeData& d, VectorRef g) const {
+  const double T = final_time(z);
+  int row = 0;
+  for (int k = 0; k < intervals(); ++k) {
+    const double h = T * mesh_.fractions[static_cast<std::size_t>(k)];
+    for (const auto& stencil : scheme_.defects) {
+      auto seg = g.segment(row, nx_);
+      seg.setZero();
+      for (const DefectTerm& t : stencil) {
+        const int j = k * p_ + t.node_offset;
+        if (t.a != 0.0) seg += t.a * z.segment(state_index(j), nx_);
+        if (t.b != 0.0) seg += (t.b * h) * d.f.col(j);
+      }
+      row += nx_;
+    }
+  }
+}
+
+void Transcription::constraints(const ConstVectorRef& z, VectorRef g) const {
+  const NodeData d = evaluate_nodes(z, false);
+  defects(z, d, g);
+  for (int j = 0; j < nodes(); ++j) g.segment(path_row0_ + j * ng_, ng_) = d.g.col(j);
+  if (has_peak()) {
+    const double s = z(peak_index_);
+    for (int j = 0; j < nodes(); ++j)
+      for (int i = 0; i < nu_; ++i) {
+        const int r = peak_row0_ + 2 * (j * nu_ + i);
+        g(r) = z(control_index(j) + i) - s;
+        g(r + 1) = z(control_index(j) + i) + s;
+      }
+  }
+}
+
+// Walks the Jacobian's non-zeros in one fixed order: records the structure (rows, cols), the
+// values (from d at final time T), or only counts them (all null). Returns the count.
+int Transcription::assemble_jacobian(const NodeData* d, double T, int* rows, int* cols, double* values) const {
+  int e = 0;
+  auto put = [&](int r, int c, double v) {
+    if (rows) {
+      rows[e] = r;
+      cols[e] = c;
+    }
+    if (values) values[e] = v;
+    ++e;
+  };
+  const auto patA = pattern_.leftCols(nx_);
+  const auto patB = pattern_.rightCols(nu_);
+  int row = 0;
+  for (int k = 0; k < intervals(); ++k) {
+    const double tau = mesh_.fractions[static_cast<std::size_t>(k)];
+    const double h = T * tau;
+    for (const auto& stencil : scheme_.defects) {
+      for (const DefectTerm& t : stencil) {
+        const int j = k * p_ + t.node_offset;
+        for (int i = 0; i < nx_; ++i) {
+          for (int c = 0; c < nx_; ++c)
+            if ((t.a != 0.0 && i == c) || (t.b != 0.0 && patA(i, c)))
+              put(row + i, state_index(j) + c,
+                  d ? (i == c ? t.a : 0.0) + t.b * h * d->A(i, j * nx_ + c) : 0.0);
+          if (t.b != 0.0)
+            for (int c = 0; c < nu_; ++c)
+              if (patB(i, c)) put(row + i, control_index(j) + c, d ? t.b * h * d->B(i, j * nu_ + c) : 0.0);
+        }
+      }
+      if (free_time())
+        for (int i = 0; i < nx_; ++i) {
+          double v = 0.0;
+          if (d)
+            for (const DefectTerm& t : stencil) v += t.b * tau * d->f(i, k * p_ + t.node_offset);
+          put(row + i, time_index_, v);
+        }
+      row += nx_;
+    }
+  }
+  for (int j = 0; j < nodes(); ++j)
+    for (int i = 0; i < ng_; ++i) {
+      const int r = path_row0_ + j * ng_ + i;
+      for (int c = 0; c < nx_; ++c) put(r, state_index(j) + c, d ? d->Gx(i, j * nx_ + c) : 0.0);
+      for (int c = 0; c < nu_; ++c) put(r, control_index(j) + c, d ? d->Gu(i, j * nu_ + c) : 0.0);
+    }
+  if (has_peak())
+    for (int j = 0; j < nodes(); ++j)
+      for (int i = 0; i < nu_; ++i) {
+        const int r = peak_row0_ + 2 * (j * nu_ + i);
+        put(r, control_index(j) + i, 1.0);
+        put(r, peak_index_, -1.0);
+        put(r + 1, control_index(j) + i, 1.0);
+        put(r + 1, peak_index_, 1.0);
+      }
+  return e;
+}
+
+void Transcription::jacobian_values(const ConstVectorRef& z, VectorRef values) const {
+  const NodeData d = evaluate_nodes(z, true);
+  assemble_jacobian(&d, final_time(z), nullptr, nullptr, values.data());
+}
+
+void Transcription::hessian_values(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
+                                   VectorRef values) const {
+  const int M = nodes(), nz = nx_ + nu_;
+  const double T = final_time(z);
+  if (lambda.size() != m_) fail("lambda has " + std::to_string(lambda.size()) + " entries, expected " + std::to_string(m_));
+  const double we = problem_.cost.effort;
+  // mu_j = sum over the defect terms at node j of b tau_k lambda_(defect): the defects contribute
+  // T mu_j' f(x_j, u_j) to the Lagrangian.
+  Eigen::MatrixXd mu = Eigen::MatrixXd::Zero(nx_, M);
+  int row = 0;
+  for (int k = 0; k < intervals(); ++k) {
+    const double tau = mesh_.fractions[static_cast<std::size_t>(k)];
+    for (const auto& stencil : scheme_.defects) {
+      for (const DefectTerm& t : stencil)
+        if (t.b != 0.0) mu.col(k * p_ + t.node_offset) += (t.b * tau) * lambda.segment(row, nx_);
+      row += nx_;
+    }
+  }
+  Eigen::MatrixXd H(nz, nz), Hg(nz, nz);
+  int e = 0;
+  for (int j = 0; j < M; ++j) {
+    const auto x = z.segment(state_index(j), nx_);
+    const auto u = z.segment(control_index(j), nu_);
+    dynamics_->hessian(x, u, mu.col(j), H);
+    H *= T;
+    if (path_) {
+      path_->hessian(x, u, lambda.segment(path_row0_ + j * ng_, ng_), Hg);
+      H += Hg;
+    }
+    H.diagonal().tail(nu_).array() += obj_factor * 2.0 * we * T * quad_weight_(j);
+    for (int r = 0; r < nz; ++r)
+      for (int c = 0; c <= r; ++c) values(e++) = H(r, c);
+  }
+  if (free_time()) {
+    const NodeData d = evaluate_nodes(z, true);
+    for (int j = 0; j < M; ++j) {
+      Eigen::RowVectorXd r(nz);
+      r.head(nx_) = mu.col(j).transpose() * d.A.middleCols(j * nx_, nx_);
+      r.tail(nu_) = mu.col(j).transpose() * d.B.middleCols(j * nu_, nu_) +
+                    (obj_factor * 2.0 * we * quad_weight_(j)) * z.segment(control_index(j), nu_).transpose();
+      for (int c = 0; c < nz; ++c) values(e++) = r(c);
+    }
+  }
+}
+
+bool Transcription::hessian_is_exact() const {
+  return dynamics_->hessian_is_exact() && (path_ == nullptr || path_->hessian_is_exact());
+}
+
+double Transcription::max_defect(const ConstVectorRef& z) const {
+  Eigen::VectorXd g(m_);
+  constraints(z, g);
+  return g.head(defect_rows_).cwiseAbs().maxCoeff();
+}
+
+Eigen::VectorXd Transcription::constraint_scaling(const ConstVectorRef& z) const {
+  const double T = final_time(z);
+  Eigen::VectorXd s = Eigen::VectorXd::Ones(m_);
+  const int rows_per_interval = static_cast<int>(scheme_.defects.size()) * nx_;
+  for (int k = 0; k < intervals(); ++k)
+    s.segment(k * rows_per_interval, rows_per_interval).setConstant(1.0 / (T * mesh_.fractions[static_cast<std::size_t>(k)]));
+  return s;
+}
+
+Eigen::VectorXd Transcription::initial_guess() const {
+  const Problem& P = problem_;
+  Eigen::VectorXd xT = P.final_state;
+  for (int i = 0; i < nx_; ++i)
+    if (std::isnan(xT(i))) xT(i) = P.initial_state(i);
+  Eigen::MatrixXd x(nx_, nodes());
+  for (int j = 0; j < nodes(); ++j) x.col(j) = P.initial_state + node_fraction_(j) * (xT - P.initial_state);
+  Trajectory guess;
+  guess.t = (free_time() ? P.free_time->guess : P.duration) * node_fraction_;
+  guess.x = x;
+  guess.u = Eigen::MatrixXd::Zero(nu_, nodes());
+  return initial_guess(guess);
+}
+
+Eigen::VectorXd Transcription::initial_guess(const Trajectory& guess) const {
+  const Eigen::Index K = guess.t.size();
+  if (K < 1 || guess.x.rows() != nx_ || guess.u.rows() != nu_ || guess.x.cols() != K || guess.u.cols() != K)
+    fail("initial guess: need t (K), x (nx x K) and u (nu x K) with K >= 1");
+  for (Eigen::Index i = 1; i < K; ++i)
+    if (!(guess.t(i) >= guess.t(i - 1))) fail("initial guess: times must not decrease");
+  const Problem& P = problem_;
+  Eigen::VectorXd lower(n_), upper(n_);
+  variable_bounds(lower, upper);
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(n_);
+  const double T = free_time() ? std::clamp(guess.t(K - 1), std::max(P.free_time->min, 1e-12), P.free_time->max)
+                               : P.duration;
+  if (free_time()) z(time_index_) = T;
+  double peak = 0.0;
+  for (int j = 0; j < nodes(); ++j) {
+    const double t = T * node_fraction_(j);
+    const Eigen::Index hi = std::upper_bound(guess.t.data(), guess.t.data() + K, t) - guess.t.data();
+    Eigen::VectorXd x, u;
+    if (hi == 0 || hi == K) {
+      x = guess.x.col(hi == 0 ? 0 : K - 1);
+      u = guess.u.col(hi == 0 ? 0 : K - 1);
+    } else {
+      const double w = (t - guess.t(hi - 1)) / (guess.t(hi) - guess.t(hi - 1));
+      x = (1.0 - w) * guess.x.col(hi - 1) + w * guess.x.col(hi);
+      u = (1.0 - w) * guess.u.col(hi - 1) + w * guess.u.col(hi);
+    }
+    z.segment(state_index(j), nx_) = x;
+    z.segment(control_index(j), nu_) = u;
+    if (nu_ > 0) peak = std::max(peak, u.cwiseAbs().maxCoeff());
+  }
+  if (has_peak()) z(peak_index_) = peak;
+  return z.cwiseMax(lower).cwiseMin(upper);  // fixed entries take their values
+}
+
+Trajectory Transcription::trajectory(const ConstVectorRef& z) const {
+  Trajectory tr;
+  tr.t = node_times(z);
+  tr.x.resize(nx_, nodes());
+  tr.u.resize(nu_, nodes());
+  tr.node.resize(static_cast<std::size_t>(nodes()));
+  for (int j = 0; j < nodes(); ++j) {
+    tr.x.col(j) = z.segment(state_index(j), nx_);
+    tr.u.col(j) = z.segment(control_index(j), nu_);
+    tr.node[static_cast<std::size_t>(j)] = j % p_ == 0 ? 0 : 1;
+  }
+  return tr;
+}
+
+// ---- the two schemes ----
+
+TrapezoidalCollocation::TrapezoidalCollocation(const ContinuousDynamics& dynamics, Problem problem, Mesh mesh,
+                                               const PathConstraint* path)
+    : Transcription(dynamics, std::move(problem), std::move(mesh), path,
+                    Scheme{1, {{{0, -1.0, -0.5}, {1, 1.0, -0.5}}}, {0.5, 0.5}}) {}
+
+void TrapezoidalCollocation::control(const ConstVectorRef& z, int interval, double sigma, VectorRef u) const {
+  u = (1.0 - sigma) * z.segment(control_index(interval), nu()) + sigma * z.segment(control_index(interval + 1), nu());
+}
+
+HermiteSimpsonCollocation::HermiteSimpsonCollocation(const ContinuousDynamics& dynamics, Problem problem,
+                                                     Mesh mesh, const PathConstraint* path)
+    : Transcription(dynamics, std::move(problem), std::move(mesh), path,
+                    Scheme{2,
+                           {// Hermite (midpoint): x_m - (x_k + x_k+1)/2 - h/8 (f_k - f_k+1)
+                            {{1, 1.0, 0.0}, {0, -0.5, -1.0 / 8.0}, {2, -0.5, 1.0 / 8.0}},
+                            // Simpson: x_k+1 - x_k - h/6 (f_k + 4 f_m + f_k+1)
+                            {{0, -1.0, -1.0 / 6.0}, {1, 0.0, -4.0 / 6.0}, {2, 1.0, -1.0 / 6.0}}},
+                           {1.0 / 6.0, 4.0 / 6.0, 1.0 / 6.0}}) {}
+
+void HermiteSimpsonCollocation::control(const ConstVectorRef& z, int interval, double sigma, VectorRef u) const {
+  // Lagrange basis on sigma = 0, 1/2, 1.
+  const double l0 = 2.0 * (sigma - 0.5) * (sigma - 1.0);
+  const double lm = -4.0 * sigma * (sigma - 1.0);
+  const double l1 = 2.0 * sigma * (sigma - 0.5);
+  const int k = knot_node(interval);
+  u = l0 * z.segment(control_index(k), nu()) + lm * z.segment(control_index(k + 1), nu()) +
+      l1 * z.segment(control_index(k + 2), nu());
+}
+
+}  // namespace armopt::optimal_control

@@ -1,0 +1,114 @@
+// Proves that the differentiable step allocates nothing per call, two ways:
+// - EIGEN_RUNTIME_NO_MALLOC with Eigen's check turned into an exception (this executable compiles
+//   the dynamics sources itself, with the macro and with assertions on, so the check is active
+//   inside the library code too);
+// - a counting global operator new, which sees what Eigen's check cannot: allocations through
+//   new (std containers, strings, exceptions); Eigen itself allocates with malloc.
+#include "armopt/dynamics/aba.hpp"
+#include "armopt/dynamics/constraint_dynamics.hpp"
+#include "armopt/dynamics/rnea.hpp"
+#include "armopt/dynamics/step.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t size) {
+  ++g_allocations;
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace armopt::dynamics {
+namespace {
+
+// Runs `f` with Eigen's allocation check armed and counts allocations of any kind.
+template <class F>
+long allocationsDuring(F&& f) {
+  const long before = g_allocations.load();
+  Eigen::internal::set_is_malloc_allowed(false);
+  try {
+    f();
+  } catch (...) {
+    Eigen::internal::set_is_malloc_allowed(true);
+    throw;
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  return g_allocations.load() - before;
+}
+
+class NoMalloc : public ::testing::TestWithParam<DerivativeMethod> {};
+
+TEST_P(NoMalloc, DifferentiableStepAllocatesNothingPerCall) {
+  const Model model = defaultArm();
+  DifferentiableStep step(model, {GetParam()});
+  Eigen::VectorXd x = (Eigen::VectorXd(6) << 0.3, -1.0, 2.0, 1.0, -2.0, 0.5).finished();
+  Eigen::VectorXd u = (Eigen::VectorXd(3) << 3.0, -4.0, 1.0).finished();
+  Eigen::VectorXd xdot(6), xn(6);
+  Eigen::MatrixXd A(6, 6), B(6, 3), P(6, 4), Px(6, 6), Pu(6, 3), Pp(6, 4);
+  Eigen::VectorXd p = step.nominalParameters();
+  const long count = allocationsDuring([&] {
+    for (int k = 0; k < 3; ++k) {
+      step.dynamics(x, u, xdot);
+      step.jacobian(x, u, xdot, A, B);
+      step.parameterJacobian(x, u, xdot, P);
+      step.step(x, u, 0.01, xn);
+      step.stepJacobian(x, u, 0.01, xn, Px, Pu);
+      step.stepJacobian(x, u, 0.01, xn, Px, Pu, Pp);
+      step.setParameters(p);
+      x[0] += 0.1;
+    }
+  });
+  EXPECT_EQ(count, 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllMethods, NoMalloc,
+                         ::testing::Values(DerivativeMethod::Central, DerivativeMethod::Forward,
+                                           DerivativeMethod::Jet, DerivativeMethod::JetDirect),
+                         [](const ::testing::TestParamInfo<DerivativeMethod>& info) {
+                           switch (info.param) {
+                             case DerivativeMethod::Central: return std::string("Central");
+                             case DerivativeMethod::Forward: return std::string("Forward");
+                             case DerivativeMethod::Jet: return std::string("Jet");
+                             case DerivativeMethod::JetDirect: return std::string("JetDirect");
+                           }
+                           return std::string("Unknown");
+                         });
+
+TEST(NoMallocAlgorithms, ReducedAndConstraintPathsAllocateNothing) {
+  const Model model = defaultArm();
+  Data data(model);
+  const Eigen::VectorXd q = (Eigen::VectorXd(3) << 0.3, -1.0, 2.0).finished();
+  const Eigen::VectorXd qd = (Eigen::VectorXd(3) << 1.0, -2.0, 0.5).finished();
+  const Eigen::VectorXd u = (Eigen::VectorXd(3) << 3.0, -4.0, 1.0).finished();
+  const long count = allocationsDuring([&] {
+    aba(model, data, q, qd, u);
+    constraintDynamics(model, data, q, qd, u);
+    inverseDynamics(model, data, q, qd, data.qdd);
+    jointReactions(model, data);
+  });
+  EXPECT_EQ(count, 0);
+}
+
+TEST(NoMallocAlgorithms, TheCheckIsArmed) {
+  // An Eigen allocation with the check armed must be caught, or the tests above prove nothing.
+  EXPECT_THROW(allocationsDuring([] {
+                 Eigen::VectorXd v(100);
+                 v.setZero();
+               }),
+               std::runtime_error);
+}
+
+}  // namespace
+}  // namespace armopt::dynamics
