@@ -18,9 +18,25 @@ endfunction()
 
 armopt_module_tests(dynamics armopt::dynamics)
 armopt_module_tests(optimal_control armopt::optimal_control armopt::dynamics)
-armopt_module_tests(identification armopt::identification armopt::dynamics)
+# identification: as armopt_module_tests, but the Monte Carlo batch (suites named Slow*, dozens of
+# fits) is labelled "slow" as well, so that `ctest -LE slow` leaves it out.
+file(GLOB identification_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/identification/test_*.cpp)
+if(identification_test_sources)
+  add_executable(armopt_identification_tests ${identification_test_sources})
+  target_link_libraries(armopt_identification_tests PRIVATE armopt::identification armopt::dynamics
+    GTest::gtest GTest::gtest_main armopt_warnings)
+  target_include_directories(armopt_identification_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(armopt_identification_tests PRIVATE
+    ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  gtest_discover_tests(armopt_identification_tests TEST_FILTER "-Slow*" DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS identification)
+  gtest_discover_tests(armopt_identification_tests TEST_FILTER "Slow*" DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "identification;slow" TIMEOUT 900)
+endif()
 if(ARMOPT_BUILD_APPS)
-  armopt_module_tests(cli armopt::dynamics)
+  # armopt::app: the optimize tests call the glue (problem files, ArmDynamics, local error) directly.
+  armopt_module_tests(cli armopt::dynamics armopt::app)
   if(TARGET armopt_cli_tests)
     add_dependencies(armopt_cli_tests armopt)
     target_compile_definitions(armopt_cli_tests PRIVATE ARMOPT_EXE="$<TARGET_FILE:armopt>")

@@ -93,6 +93,7 @@ struct DifferentiableStep::Workspace {
   Eigen::LLT<Eigen::MatrixXd> llt;
   Eigen::MatrixXd Fz, K1, K2, K3, K4, X;
   Eigen::VectorXd xs, xv, k1, k2, k3, k4;
+  Eigen::VectorXd zero_qdd;  // n zeros: the bias b(q, qd) is the RNEA at qdd = 0
   Workspace(const Model& model, int nk) : plain(model, nk), perturbed(model, nk), jet(model, nk) {}
 };
 
@@ -117,6 +118,7 @@ DifferentiableStep::DifferentiableStep(const Model& model, const StepOptions& op
   w.fa = w.fb = w.xs = w.xv = w.k1 = w.k2 = w.k3 = w.k4 = Eigen::VectorXd::Zero(nx());
   w.D = w.Fz = w.K1 = w.K2 = w.K3 = w.K4 = w.X = Eigen::MatrixXd::Zero(nx(), nz);
   w.M = w.Minv = Eigen::MatrixXd::Zero(nq_, nq_);
+  w.zero_qdd = Eigen::VectorXd::Zero(nq_);
   w.dtau = Eigen::MatrixXd::Zero(nq_, nz);
   w.llt = Eigen::LLT<Eigen::MatrixXd>(nq_);
   setParameters(p_);
@@ -185,16 +187,23 @@ void DifferentiableStep::exactContinuous(const Eigen::Ref<const Eigen::VectorXd>
                                          Eigen::VectorXd& value, Eigen::MatrixXd& Dz) {
   const int n = nq_, nx_ = nx(), nu_ = nu(), np_ = np();
   auto& w = *ws_;
-  // Value (and qdd) through the chosen path, at the current parameters.
+  // Joint-space inertia, its factorization and inverse.
   auto& e = w.plain;
-  e.x = x;
-  e.u = u;
-  e.rhs(*model_, options_.path, e.x, value);
-  // Joint-space inertia and its inverse.
   massMatrix(*model_, e.data, x.head(n), w.M);
   w.llt.compute(w.M);
   w.Minv.setIdentity();
   w.llt.solveInPlace(w.Minv);
+  // The value: on the reduced path qdd = M^-1 (u - b(q, qd)) with the bias b from one RNEA at
+  // qdd = 0 (the same accelerations as aba, from the factorization needed anyway); on the
+  // constraint path, by the constraint formulation.
+  value.head(n) = x.tail(n);
+  if (options_.path == DynamicsPath::Reduced) {
+    inverseDynamics(*model_, e.data, x.head(n), x.tail(n), w.zero_qdd);
+    value.tail(n) = u - e.data.tau;
+    w.llt.solveInPlace(value.tail(n));
+  } else {
+    value.tail(n) = constraintDynamics(*model_, e.data, x.head(n), x.tail(n), u);
+  }
   // dtau_ID/dz for z in (q, qd[, p]) by Jets through the RNEA at the solution's qdd.
   auto& j = w.jet;
   const int lanes_total = nx_ + (with_p ? np_ : 0);

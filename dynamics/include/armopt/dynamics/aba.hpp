@@ -8,7 +8,7 @@
 // O(n) in the number of links.
 //
 // Returns data.qdd: the joint accelerations of  M(q) qdd + b(q, qd) = u - k qd.
-// Also leaves data.R_in0, data.o_in0 (and R_in_parent, o_in_parent) as forwardKinematics would.
+// Also leaves data.rot, R_in0, o_in0 and o_in_parent as forwardKinematics would (not R_in_parent).
 // Uses the inertial parameters and friction held in `data` (see setParameters).
 #pragma once
 

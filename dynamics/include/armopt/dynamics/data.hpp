@@ -7,6 +7,7 @@
 #pragma once
 
 #include "armopt/dynamics/model.hpp"
+#include "armopt/dynamics/rotation.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/LU>
@@ -39,7 +40,8 @@ struct DataTpl {
   VecX friction;             // k_i per joint
 
   // ---- kinematics (forwardKinematics) ----
-  std::vector<Mat3> R_in_parent;  // R_i^(i-1): frame i in frame i-1 (the seed's R_2in1, ...)
+  std::vector<JointRotation<S>> rot;  // R_i^(i-1) with products specialised by axis (hot loops)
+  std::vector<Mat3> R_in_parent;  // R_i^(i-1) as a matrix (the seed's R_2in1, ...): forwardKinematics
   std::vector<Vec3> o_in_parent;  // o_i^(i-1) = a_i + R_i^(i-1) b_i
   std::vector<Mat3> R_in0;        // R_i^0 (the seed's R_2in0, ...)
   std::vector<Vec3> o_in0;        // o_i^0, the centre of mass of link i in the world

@@ -11,6 +11,7 @@ DataTpl<S>::DataTpl(const Model& model) : n(model.nq()) {
   mass.assign(sz, S(0));
   inertia.assign(sz, Vec3::Zero());
   friction = VecX::Zero(n);
+  rot.assign(sz, JointRotation<S>());
   R_in_parent.assign(sz, Mat3::Identity());
   o_in_parent.assign(sz, Vec3::Zero());
   R_in0.assign(sz, Mat3::Identity());

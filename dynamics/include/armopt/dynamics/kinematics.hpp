@@ -28,6 +28,13 @@ template <class S, class VecQ, class VecV>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                        const Eigen::MatrixBase<VecV>& qd);
 
+// World placements for the world-frame recursions (ABA, CRBA): data.rot, R_in_parent,
+// o_in_parent, R_in0, o_in0, the world motion subspaces S_i = [z_i; j_i x z_i] (about the world
+// origin, z_i the joint axis and j_i the joint location in the world) in data.acc[i], and the
+// links' spatial inertias about the world origin [Jw - m c^c^, m c^; -m c^, m 1] in data.IA[i].
+template <class S, class VecQ>
+void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
+
 // World position of joint i (0-based) and of a point fixed in link i given in frame i
 // (call forwardKinematics first).
 template <class S>

@@ -6,29 +6,17 @@ namespace armopt::dynamics {
 
 template <class S>
 Eigen::Matrix<S, 3, 3> axisRotation(const Eigen::Vector3d& k, const S& angle) {
-  using std::cos;
-  using std::sin;
-  const S c = cos(angle), s = sin(angle), t = S(1) - c;
-  Eigen::Matrix<S, 3, 3> R;
-  R(0, 0) = c + t * k.x() * k.x();
-  R(1, 1) = c + t * k.y() * k.y();
-  R(2, 2) = c + t * k.z() * k.z();
-  const S xy = t * k.x() * k.y(), xz = t * k.x() * k.z(), yz = t * k.y() * k.z();
-  const S sx = s * k.x(), sy = s * k.y(), sz = s * k.z();
-  R(0, 1) = xy - sz;
-  R(1, 0) = xy + sz;
-  R(0, 2) = xz + sy;
-  R(2, 0) = xz - sy;
-  R(1, 2) = yz - sx;
-  R(2, 1) = yz + sx;
-  return R;
+  JointRotation<S> r;
+  r.set(k, angle);
+  return r.matrix();
 }
 
 template <class S, class VecQ>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
   for (int i = 0; i < data.n; ++i) {
     const Link& l = model.links[i];
-    data.R_in_parent[i] = axisRotation<S>(l.axis, S(q[i]));
+    data.rot[i].set(l.axis, S(q[i]));
+    data.R_in_parent[i] = data.rot[i].matrix();
     data.o_in_parent[i] = l.a.template cast<S>() + data.R_in_parent[i] * l.b.template cast<S>();
     if (i == 0) {
       data.R_in0[i] = data.R_in_parent[i];
@@ -58,6 +46,45 @@ void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::Matrix
       data.w[i] = Et * data.w[i - 1] + axis * qdi;
       data.v[i] = Et * (data.v[i - 1] + data.w[i - 1].cross(data.o_in_parent[i])) + axis.cross(b) * qdi;
     }
+  }
+}
+
+template <class S, class VecQ>
+void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  using Vec3 = typename DataTpl<S>::Vec3;
+  using Mat3 = typename DataTpl<S>::Mat3;
+  for (int i = 0; i < data.n; ++i) {
+    const Link& l = model.links[i];
+    auto& R = data.rot[i];
+    R.set(l.axis, S(q[i]));
+    data.o_in_parent[i] = R.apply(l.b) + l.a;
+    Vec3 joint, z;
+    if (i == 0) {
+      data.R_in0[i] = R.matrix();
+      joint = l.a.template cast<S>();
+      z = l.axis.template cast<S>();
+      data.o_in0[i] = data.o_in_parent[i];
+    } else {
+      const Mat3& Rp = data.R_in0[i - 1];
+      joint = Rp * l.a + data.o_in0[i - 1];
+      z = Rp * l.axis;
+      data.R_in0[i] = R.rightMultiply(Rp);
+      data.o_in0[i] = Rp * data.o_in_parent[i] + data.o_in0[i - 1];
+    }
+    auto& s = data.acc[i];
+    s.template head<3>() = z;
+    s.template tail<3>() = joint.cross(z);
+    const S m = data.mass[i];
+    const Vec3& c = data.o_in0[i];
+    const Mat3& R0 = data.R_in0[i];
+    const Mat3 Jw = R0 * data.inertia[i].asDiagonal() * R0.transpose();
+    Mat3 C;
+    C << S(0), -c.z(), c.y(), c.z(), S(0), -c.x(), -c.y(), c.x(), S(0);
+    auto& I = data.IA[i];
+    I.template topLeftCorner<3, 3>() = Jw - m * C * C;
+    I.template topRightCorner<3, 3>() = m * C;
+    I.template bottomLeftCorner<3, 3>() = -m * C;
+    I.template bottomRightCorner<3, 3>() = Mat3::Identity() * m;
   }
 }
 

@@ -17,41 +17,48 @@ const typename DataTpl<S>::VecX& inverseDynamics(const Model& model, DataTpl<S>&
   a0[5] = S(model.gravity);
   for (int i = 0; i < n; ++i) {
     const Link& l = model.links[i];
-    auto& R = data.R_in_parent[i];
+    auto& R = data.rot[i];
     auto& p = data.o_in_parent[i];
-    R = axisRotation<S>(l.axis, S(q[i]));
-    p = l.a.template cast<S>() + R * l.b.template cast<S>();
-    const Vec6 s = spatial::motionSubspace<S>(l.axis, l.b);
+    R.set(l.axis, S(q[i]));
+    p = R.apply(l.b) + l.a;
+    // The motion subspace is constant: kept in double, so a Jet scalar type multiplies it at the
+    // cost of a scaling, not of a full Jet product.
+    const Eigen::Matrix<double, 6, 1> s = spatial::motionSubspace<double>(l.axis, l.b);
+    const Eigen::Vector3d s_w = s.template head<3>(), s_v = s.template tail<3>();
     const S qdi = S(qd[i]);
-    const Vec3 wJ = s.template head<3>() * qdi;
-    const Vec3 vJ = s.template tail<3>() * qdi;
     Vec3& w = data.w[i];
     Vec3& v = data.v[i];
     Vec6& a = data.acc[i];
     if (i == 0) {
-      w = wJ;
-      v = vJ;
-      a = spatial::motionToChild<S>(R, p, a0) + s * S(qdd[i]);
+      w = s_w * qdi;
+      v = s_v * qdi;
+      // The base's acceleration is the fictitious upward g: no angular part, no lever arm.
+      a.template head<3>().setZero();
+      a.template tail<3>() = R.applyT(a0.template tail<3>());
+      a += s * S(qdd[i]);
     } else {
-      w.noalias() = R.transpose() * data.w[i - 1];
-      v.noalias() = R.transpose() * (data.v[i - 1] + data.w[i - 1].cross(p));
-      a = spatial::motionToChild<S>(R, p, data.acc[i - 1]) + s * S(qdd[i]);
-      a.template head<3>() += w.cross(wJ);
-      a.template tail<3>() += w.cross(vJ) + v.cross(wJ);
+      w = R.applyT(data.w[i - 1]);
+      v = R.applyT(Vec3(data.v[i - 1] + spatial::cross<S>(data.w[i - 1], p)));
+      a = spatial::motionToChild<S>(R, p, data.acc[i - 1]);
+      a += s * S(qdd[i]);
+      // Velocity product (v_parent x S qd).
+      const Vec3 wJ = s_w * qdi, vJ = s_v * qdi;
+      a.template head<3>() += spatial::cross<S>(w, wJ);
+      a.template tail<3>() += spatial::cross<S>(w, vJ) + spatial::cross<S>(v, wJ);
       w += wJ;
       v += vJ;
     }
     const S m = data.mass[i];
     const Vec3& J = data.inertia[i];
     Vec6& f = data.force[i];
-    f.template head<3>() = J.cwiseProduct(a.template head<3>()) + w.cross(J.cwiseProduct(w));
-    f.template tail<3>() = m * (a.template tail<3>() + w.cross(v));
+    f.template head<3>() = J.cwiseProduct(a.template head<3>()) + spatial::cross<S>(w, Vec3(J.cwiseProduct(w)));
+    f.template tail<3>() = m * (a.template tail<3>() + spatial::cross<S>(w, v));
   }
   for (int i = n - 1; i >= 0; --i) {
     const Link& l = model.links[i];
-    const Vec6 s = spatial::motionSubspace<S>(l.axis, l.b);
+    const Eigen::Matrix<double, 6, 1> s = spatial::motionSubspace<double>(l.axis, l.b);
     data.tau[i] = s.dot(data.force[i]) + data.friction[i] * S(qd[i]);
-    if (i > 0) data.force[i - 1] += spatial::forceToParent<S>(data.R_in_parent[i], data.o_in_parent[i], data.force[i]);
+    if (i > 0) data.force[i - 1] += spatial::forceToParent<S>(data.rot[i], data.o_in_parent[i], data.force[i]);
   }
   return data.tau;
 }
@@ -61,15 +68,15 @@ void jointReactions(const Model& model, DataTpl<S>& data) {
   using Vec3 = typename DataTpl<S>::Vec3;
   for (int i = 0; i < data.n; ++i) {
     const Link& l = model.links[i];
-    const auto& R = data.R_in_parent[i];
+    const auto& R = data.rot[i];  // set by inverseDynamics
     const Vec3 n_O = data.force[i].template head<3>();
     const Vec3 F = data.force[i].template tail<3>();
     // The pin relative to link i's centre, in frame i: R^T (pin - a) - b, and pin - a lies on the
     // axis, which R leaves unchanged.
     const Vec3 pin_in_i = (l.pin - l.a - l.b).template cast<S>();
     const Vec3 n_P = n_O - pin_in_i.cross(F);
-    data.f[i].noalias() = R * F;
-    const Vec3 tau = R * n_P;
+    data.f[i] = R.apply(F);
+    const Vec3 tau = R.apply(n_P);
     data.r[i].noalias() = reactionBasis(l.axis).transpose().template cast<S>() * tau;
   }
 }
@@ -80,24 +87,13 @@ void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<Ve
   using Vec6 = typename DataTpl<S>::Vec6;
   const int n = data.n;
   M.resize(n, n);
-  forwardKinematics(model, data, q);
-  // Composite inertias, tip to base, in each link's CoM frame.
-  for (int i = 0; i < n; ++i) {
-    data.IA[i].setZero();
-    data.IA[i].template topLeftCorner<3, 3>().diagonal() = data.inertia[i];
-    data.IA[i].template bottomRightCorner<3, 3>().diagonal().setConstant(data.mass[i]);
-  }
-  for (int i = n - 1; i > 0; --i)
-    spatial::addInertiaToParent<S>(data.R_in_parent[i], data.o_in_parent[i], data.IA[i], data.IA[i - 1]);
-  for (int i = 0; i < n; ++i) {
-    const Link& l = model.links[i];
-    Vec6 F = data.IA[i] * spatial::motionSubspace<S>(l.axis, l.b);
-    M(i, i) = spatial::motionSubspace<S>(l.axis, l.b).dot(F);
-    for (int j = i; j > 0; --j) {
-      F = spatial::forceToParent<S>(data.R_in_parent[j], data.o_in_parent[j], F);
-      const Link& lj = model.links[j - 1];
-      M(i, j - 1) = M(j - 1, i) = spatial::motionSubspace<S>(lj.axis, lj.b).dot(F);
-    }
+  // World-frame composite inertias need no change of frame: Ic_i = I_i + Ic_(i+1), and
+  // M_ij = S_i^T Ic_j S_j for i <= j.
+  worldPlacementsAndInertias(model, data, q);
+  for (int i = n - 1; i > 0; --i) data.IA[i - 1] += data.IA[i];
+  for (int j = 0; j < n; ++j) {
+    const Vec6 F = data.IA[j] * data.acc[j];
+    for (int i = 0; i <= j; ++i) M(i, j) = M(j, i) = data.acc[i].dot(F);
   }
 }
 

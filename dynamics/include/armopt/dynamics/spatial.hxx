@@ -5,6 +5,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include "armopt/dynamics/rotation.hpp"
+
 namespace armopt::dynamics::spatial {
 
 template <class S>
@@ -16,14 +18,50 @@ using Mat3 = Eigen::Matrix<S, 3, 3>;
 template <class S>
 using Mat6 = Eigen::Matrix<S, 6, 6>;
 
+// 3x3 products and cross products written out: for double they compile to the same code as
+// Eigen's fixed-size products; for ceres::Jet they avoid the temporaries of Eigen's generic
+// product path, which made a Jet RNEA three times slower.
+template <class S, class V>
+inline Vec3<S> rotate(const Mat3<S>& R, const V& v) {
+  return Vec3<S>(R(0, 0) * v[0] + R(0, 1) * v[1] + R(0, 2) * v[2], R(1, 0) * v[0] + R(1, 1) * v[1] + R(1, 2) * v[2],
+                 R(2, 0) * v[0] + R(2, 1) * v[1] + R(2, 2) * v[2]);
+}
+template <class S, class V>
+inline Vec3<S> rotateBack(const Mat3<S>& R, const V& v) {  // R^T v
+  return Vec3<S>(R(0, 0) * v[0] + R(1, 0) * v[1] + R(2, 0) * v[2], R(0, 1) * v[0] + R(1, 1) * v[1] + R(2, 1) * v[2],
+                 R(0, 2) * v[0] + R(1, 2) * v[1] + R(2, 2) * v[2]);
+}
+template <class S, class A, class B>
+inline Vec3<S> cross(const A& a, const B& b) {
+  return Vec3<S>(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
+}
+
 // Motion vector of the parent (at the parent's origin, parent coordinates) expressed at the
 // child's origin in child coordinates: [R^T w; R^T (v + w x p)].
 template <class S>
 inline Vec6<S> motionToChild(const Mat3<S>& R, const Vec3<S>& p, const Vec6<S>& m) {
   Vec6<S> out;
   const Vec3<S> w = m.template head<3>();
-  out.template head<3>().noalias() = R.transpose() * w;
-  out.template tail<3>().noalias() = R.transpose() * (m.template tail<3>() + w.cross(p));
+  out.template head<3>() = rotateBack<S>(R, w);
+  out.template tail<3>() = rotateBack<S>(R, Vec3<S>(m.template tail<3>() + cross<S>(w, p)));
+  return out;
+}
+
+// The same two transforms with a joint rotation (products specialised by axis).
+template <class S>
+inline Vec6<S> motionToChild(const JointRotation<S>& R, const Vec3<S>& p, const Vec6<S>& m) {
+  Vec6<S> out;
+  const Vec3<S> w = m.template head<3>();
+  out.template head<3>() = R.applyT(w);
+  out.template tail<3>() = R.applyT(Vec3<S>(m.template tail<3>() + cross<S>(w, p)));
+  return out;
+}
+template <class S>
+inline Vec6<S> forceToParent(const JointRotation<S>& R, const Vec3<S>& p, const Vec6<S>& f) {
+  Vec6<S> out;
+  const Vec3<S> fp = R.apply(f.template tail<3>());
+  out.template head<3>() = R.apply(f.template head<3>()) + cross<S>(p, fp);
+  out.template tail<3>() = fp;
   return out;
 }
 
@@ -32,8 +70,8 @@ inline Vec6<S> motionToChild(const Mat3<S>& R, const Vec3<S>& p, const Vec6<S>& 
 template <class S>
 inline Vec6<S> forceToParent(const Mat3<S>& R, const Vec3<S>& p, const Vec6<S>& f) {
   Vec6<S> out;
-  const Vec3<S> fp = R * f.template tail<3>();
-  out.template head<3>() = R * f.template head<3>() + p.cross(fp);
+  const Vec3<S> fp = rotate<S>(R, f.template tail<3>());
+  out.template head<3>() = rotate<S>(R, f.template head<3>()) + cross<S>(p, fp);
   out.template tail<3>() = fp;
   return out;
 }

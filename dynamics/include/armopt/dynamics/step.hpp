@@ -60,7 +60,7 @@ struct StepOptions {
 class DifferentiableStep {
  public:
   // Number of derivative lanes of the Jet type (columns seeded per pass).
-  static constexpr int kJetLanes = 10;
+  static constexpr int kJetLanes = 6;
 
   // Keeps a reference to `model`, which must outlive the step (it is never copied).
   explicit DifferentiableStep(const Model& model, const StepOptions& options = {});
