@@ -3,5 +3,5 @@
 file(GLOB dynamics_bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 if(dynamics_bench_sources)
   add_executable(armopt_bench ${dynamics_bench_sources})
-  target_link_libraries(armopt_bench PRIVATE armopt::dynamics benchmark::benchmark benchmark::benchmark_main armopt_warnings)
+  target_link_libraries(armopt_bench PRIVATE armopt::dynamics armopt::identification benchmark::benchmark benchmark::benchmark_main armopt_warnings)
 endif()

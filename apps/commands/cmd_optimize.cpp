@@ -1,0 +1,132 @@
+// armopt optimize --problem P.json --out traj.csv [--summary S.json] [--starts K] [--guess G.csv]
+//                 [--ipopt KEY=VALUE]... [--verbose] [--json]
+//
+// Solves the trajectory optimization problem of a problem file (design.md, "Problem file") and
+// writes the trajectory CSV and, when asked, the summary JSON. Prints status, cost, iterations,
+// local error and time (or, with --json, the summary on stdout).
+//
+// Exit codes: 0 solved; 3 the solver did not succeed (infeasible, iteration limit, ...): the last
+// iterate and the summary (success: false) are still written, whole, for inspection, and stderr
+// says so in one line; 1 bad input (problem file, guess, options) — nothing is written.
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "armopt/app/arm_optimal_control.hpp"
+#include "armopt/app/command.hpp"
+#include "armopt/app/problem_file.hpp"
+#include "armopt/dynamics/io.hpp"
+
+namespace {
+
+using namespace armopt::app;
+
+struct OptimizeArgs {
+  std::string problem, out, summary, guess;
+  int starts = 1;
+  unsigned seed = 0;
+  bool verbose = false;
+  std::vector<std::string> ipopt;
+};
+
+std::string format(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+int run(const OptimizeArgs& a, const GlobalOptions& global) {
+  OptimizeOptions o;
+  o.starts = a.starts;
+  o.seed = a.seed;
+  for (const std::string& kv : a.ipopt) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size())
+      throw std::invalid_argument("--ipopt expects KEY=VALUE, got \"" + kv + "\"");
+    o.ipopt_options.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  const ArmProblem problem = loadProblem(a.problem);
+  armopt::optimal_control::Trajectory guess;
+  if (!a.guess.empty()) {
+    guess = readTrajectory(a.guess, problem.joints());
+    o.guess = &guess;
+  }
+  if (a.verbose) o.progress = [](const std::string& line) { std::cerr << "armopt optimize: " << line << std::endl; };
+
+  const OptimizeReport rep = optimize(problem, o);
+  const auto& r = rep.result;
+  const nlohmann::json summary = summaryJson(problem, rep);
+
+  // The files are written whole (temporary name, then rename) even for a failed solve.
+  writeTrajectory(a.out, r.trajectory, problem.joints());
+  if (!a.summary.empty()) armopt::dynamics::writeFileAtomically(a.summary, summary.dump(2) + "\n");
+
+  if (global.json) {
+    printJson(summary);
+  } else {
+    std::cout << "status: " << r.status << (r.success ? "" : " (not solved)") << "\n"
+              << "cost: " << format("%.12g", r.cost) << "\n"
+              << "duration: " << format("%.12g", r.duration) << " s\n"
+              << "intervals: " << rep.intervals << " (" << rep.method
+              << (rep.refinements ? ", " + std::to_string(rep.refinements) + " refinements" : std::string()) << ")\n"
+              << "iterations: " << rep.iterations << "\n"
+              << "local error: " << format("%.3g", rep.local_error) << "\n"
+              << "resimulation error: " << format("%.3g", rep.resimulation_error) << "\n"
+              << "max defect: " << format("%.3g", r.max_defect) << "\n"
+              << "solve time: " << format("%.3f", rep.solve_seconds) << " s\n";
+    if (a.starts > 1) std::cout << "best start: " << rep.start << " (" << rep.start_description << ")\n";
+    std::cout.flush();
+  }
+
+  if (!r.success) {
+    std::cerr << "armopt optimize: the solve failed: " << r.status << " (" << r.detail << "); wrote the last iterate to "
+              << a.out << (a.summary.empty() ? "" : " and the summary to " + a.summary) << " for inspection only"
+              << std::endl;
+    return 3;
+  }
+  if (!(rep.local_error <= rep.tolerance)) {
+    std::cerr << "armopt optimize: warning: local error " << format("%.3g", rep.local_error) << " exceeds "
+              << (rep.tolerance_given ? "transcription.tolerance " : "the default tolerance ")
+              << format("%.3g", rep.tolerance)
+              << (rep.tolerance_given ? " (refinement stopped at its cap)" : " (add intervals or set transcription.tolerance)")
+              << std::endl;
+  }
+  return 0;
+}
+
+std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
+  auto* sub = parent.add_subcommand(
+      "optimize",
+      "Optimal trajectory of the arm by direct collocation (Ipopt or NLopt).\n"
+      "Writes the trajectory CSV (t, q.., qd.., u.., node; node 1 = Hermite-Simpson midpoint) and the summary "
+      "JSON; prints status, cost, iterations, local error and time.\n"
+      "local error: the largest over intervals of the max-norm gap between a knot and the true dynamics "
+      "integrated (Dopri5, rtol 1e-10) from the previous knot under the scheme's control interpolant. A warning "
+      "goes to stderr when it exceeds transcription.tolerance, or 1e-3 when the problem gives none; with "
+      "transcription.tolerance the mesh is refined (intervals over it split in 2 or 3, warm-started) until it "
+      "holds.\n"
+      "Exit codes: 0 solved; 3 the solver failed (infeasible, limits): the last iterate and the summary "
+      "(success: false) are still written for inspection; 1 bad input (nothing written).");
+  auto args = std::make_shared<OptimizeArgs>();
+  sub->add_option("--problem", args->problem, "problem file (JSON, design.md \"Problem file\")")->required();
+  sub->add_option("--out", args->out, "trajectory CSV to write")->required();
+  sub->add_option("--summary", args->summary, "summary JSON to write");
+  sub->add_option("--starts", args->starts,
+                  "initial guesses to try, the best successful one is kept: the problem's, then swing-back-first "
+                  "ones, then perturbed ones")
+      ->check(CLI::Range(1, 1000));
+  sub->add_option("--seed", args->seed, "seed of the perturbed starts (default 0)");
+  sub->add_option("--guess", args->guess,
+                  "trajectory CSV (t, q.., qd.., u..) to start from, replacing the problem's initial_guess");
+  sub->add_option("--ipopt", args->ipopt,
+                  "extra Ipopt option KEY=VALUE (repeatable), e.g. --ipopt mu_strategy=adaptive");
+  sub->add_flag("--verbose", args->verbose, "one line per solve (starts, refinements) on stderr");
+  addJsonFlag(*sub, global);
+  return [args, &global] { return run(*args, global); };
+}
+
+}  // namespace
+
+ARMOPT_REGISTER_COMMAND("optimize", setup);

@@ -1,0 +1,91 @@
+// Excitation design: a torque input for the next experiment that minimises the predicted
+// uncertainty of the parameters to be identified (issue 4; design.md, `armopt excite`).
+//
+// The input is a Fourier series per joint, sampled and held at the log's rate (zero-order hold,
+// as the estimator assumes):
+//   g_i(t) = sum_{l=1..L} a_il sin(2 pi l f0 t) + b_il cos(2 pi l f0 t),
+//   u_i(t) = mid_i + half_i g_i(t) / max(1, max_k |g_i(t_k)|),
+// so the torque bounds [mid - half, mid + half] hold by construction; f0 = 1 / duration by
+// default (the series is periodic over the experiment) and the coefficients live in [-1, 1].
+//
+// Criterion (D-optimality): the log-determinant of the predicted covariance of the fitted
+// parameters, relative to their model values, with the initial state a nuisance (its information
+// is marginalised out, as in the estimator's covariance): from the sensitivities of the simulated
+// q (and qd, when the experiment will log it) to (x0, theta) by the step's Phi_x / Phi_p chain
+// (shooting.hpp), at the model's values, with noise levels sigma_q, sigma_qd:
+//   F = sum_k S_k^T W S_k,  Cov = (F_tt - F_tx F_xx^-1 F_xt)^-1.
+// Velocity limits are inequality constraints on the simulated qd at the samples.
+//
+// Optimiser: NLopt's COBYLA (derivative-free, with nonlinear inequality constraints: the criterion
+// is a whole simulation with sensitivities, and its gradient would need second-order ones), run to
+// convergence or its evaluation budget from several starts (a sum-of-sines start and seeded random
+// ones); the best feasible optimum wins. The result is compared with the plain sum-of-sines input of
+// the same bounds (equal amplitudes at every harmonic, Schroeder phases, scaled down until it too
+// meets the velocity limits).
+#pragma once
+
+#include "armopt/dynamics/model.hpp"
+#include "armopt/identification/parameters.hpp"
+
+#include <Eigen/Core>
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace armopt::identification {
+
+struct ExcitationOptions {
+  double duration = 10.0;  // s
+  double rate = 100.0;     // Hz: the input is held between samples at this rate
+  // Torque bounds per joint (n x 2: lo, hi), N m. Empty: +-10 N m on every joint.
+  Eigen::MatrixXd bounds_u;
+  // Velocity bounds per joint (n x 2), rad/s. Empty: +-2 pi rad/s (a turn per second).
+  Eigen::MatrixXd bounds_qd;
+  Eigen::VectorXd x0;  // the experiment's initial state; empty: restState(model)
+  int harmonics = 3;
+  double base_frequency = 0.0;  // f0 (Hz); 0: 1 / duration
+  int starts = 3;
+  int max_evaluations = 150;  // per start
+  // Noise levels the experiment will have (rad, rad/s); sigma_qd = 0: angles only.
+  double sigma_q = 1e-3;
+  double sigma_qd = 0.0;
+  FitSpec fit;  // empty (no densities): every density and a shared friction
+  // Largest RK4 substep of the design simulations. 0: one step per sample, at most 10 ms (an
+  // integration error of ~1e-5 rad is irrelevant for the design, and halves its cost).
+  double max_substep = 0.0;
+  std::uint64_t seed = 0;
+};
+
+struct ExcitationResult {
+  Eigen::VectorXd t;            // sample times 0, 1/rate, ..., duration
+  Eigen::MatrixXd u;            // samples x n: the designed torques (hold each to the next sample)
+  Eigen::MatrixXd baseline_u;   // the plain sum-of-sines input, for comparison
+  std::vector<std::string> parameters;
+  Eigen::VectorXd predicted_std;           // designed input (physical units)
+  Eigen::VectorXd baseline_std;            // plain sum-of-sines
+  Eigen::VectorXd model_value;             // the parameters' model values
+  double log_det = 0.0, baseline_log_det = 0.0;  // of the relative covariance
+  double max_velocity_ratio = 0.0;         // max |qd - mid| / half over joints and samples (<= 1)
+  double baseline_scale = 1.0;             // amplitude factor the baseline needed for the qd limits
+  int evaluations = 0;
+  int starts = 0;
+  bool feasible = false;
+  double solve_seconds = 0.0;
+};
+
+ExcitationResult designExcitation(const dynamics::Model& model, const ExcitationOptions& options);
+
+// At rest in the hanging pose nearest q = 0: the minimum of the potential energy reached from
+// q = 0 by descent, qd = 0 (for the default arm q = (0, -pi/2, 0)). The default start of an
+// excitation experiment: a start against gravity would spend the velocity limits on falling.
+Eigen::VectorXd restState(const dynamics::Model& model);
+
+// The predicted covariance (physical units) of the fitted parameters of `map` for an experiment
+// with held torques `u` at times `t` from x0, initial state unknown; writes the simulated
+// velocities (samples x n) into `qd` when given. Throws std::invalid_argument on bad sizes.
+Eigen::MatrixXd predictedCovariance(const ParameterMap& map, const Eigen::VectorXd& t, const Eigen::MatrixXd& u,
+                                    const Eigen::VectorXd& x0, double sigma_q, double sigma_qd,
+                                    double max_substep, Eigen::MatrixXd* qd = nullptr);
+
+}  // namespace armopt::identification

@@ -1,0 +1,127 @@
+// The estimator's own simulation (shooting.hpp): accuracy of its RK4 substeps against a much
+// tighter DOPRI5 integration, never stepping across a change of the held torque, and exact
+// sensitivities.
+#include "fixtures.hpp"
+
+#include "armopt/identification/estimator.hpp"
+#include "armopt/identification/shooting.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+namespace ai = armopt::identification;
+namespace ad = armopt::dynamics;
+using armopt::test::LogSpec;
+
+namespace {
+
+double maxAngleError(const ai::Log& log, double max_substep) {
+  const ad::Model truth = armopt::test::trueArm();
+  const ai::ParameterMap map(truth, ai::FitSpec::all(3));
+  const Eigen::MatrixXd X = ai::predict(map, log, map.nominalTheta(), armopt::test::startState(), max_substep);
+  return (X.topRows(3).transpose() - log.q).cwiseAbs().maxCoeff();
+}
+
+}  // namespace
+
+TEST(Shooting, SubstepsNeverSpanASampleInterval) {
+  EXPECT_EQ(ai::substepsFor(0.01, 0.002), 5);  // exactly 5, not 6 from rounding
+  EXPECT_EQ(ai::substepsFor(0.001, 0.002), 1);
+  EXPECT_EQ(ai::substepsFor(0.0101, 0.002), 6);
+  EXPECT_THROW(ai::substepsFor(0.0, 0.002), std::invalid_argument);
+}
+
+// The point: RK4 at one 10 ms step per sample is biased against 1e-3 rad data, 2 ms
+// substeps are accurate far below the noise (~1e-7 rad at worst over 10 s of vigorous motion,
+// speeds up to ~17 rad/s), and the error falls as h^4.
+TEST(Shooting, Rk4SubstepsAreAccurateFarBelowTheNoise) {
+  LogSpec spec;  // 10 s at 100 Hz, noise-free, DOPRI5 at rtol 1e-12
+  const ai::Log log = armopt::test::makeLog(spec);
+  const double e10 = maxAngleError(log, 10e-3), e5 = maxAngleError(log, 5e-3), e2 = maxAngleError(log, 2e-3),
+               e1 = maxAngleError(log, 1e-3);
+  RecordProperty("max_error_10ms", std::to_string(e10));
+  RecordProperty("max_error_2ms", std::to_string(e2));
+  EXPECT_GT(e10, 1e-5);  // a bias of ~5 % of the noise level: visible in a fit
+  EXPECT_LT(e2, 1e-6);   // 1000x below sigma_q = 1e-3 rad
+  EXPECT_LT(e1, 2e-8);
+  // Fourth order: halving h divides the error by ~16 (the 2 -> 1 ms ratio is ~15).
+  EXPECT_GT(e5 / e2, 10.0);
+  EXPECT_GT(e2 / e1, 8.0);
+}
+
+TEST(Shooting, UnevenSamplesAndHeldTorquesMatchTheTruth) {
+  // Sample times with intervals of 3..17 ms (on a 1 ms grid); the torque changes at every sample.
+  std::mt19937 rng(7);
+  std::vector<double> t{0.0};
+  while (t.back() < 2.98) t.push_back(t.back() + 1e-3 * std::uniform_int_distribution<int>(3, 17)(rng));
+  const Eigen::VectorXd times = Eigen::Map<Eigen::VectorXd>(t.data(), static_cast<Eigen::Index>(t.size()));
+  Eigen::MatrixXd u(times.size(), 3);
+  for (Eigen::Index k = 0; k < times.size(); ++k)
+    u.row(k) << 5 * std::sin(2.1 * times[k]), 8 * std::sin(1.3 * times[k] + 1), 2 * std::cos(3.3 * times[k]);
+  const ad::Model truth = armopt::test::trueArm();
+  // The truth at 1 kHz, then the rows at the sample times.
+  ad::SimulateOptions o;
+  o.rtol = 1e-12;
+  o.atol = 1e-14;
+  const auto sim = ad::simulate(truth, armopt::test::startState(), ad::Input::zeroOrderHold(times, u), 3.0, 1000.0, o);
+  ai::Log log;
+  log.t = times;
+  log.q.resize(times.size(), 3);
+  log.u = u;
+  log.qd.resize(times.size(), 0);
+  for (Eigen::Index k = 0; k < times.size(); ++k) {
+    const auto row = static_cast<Eigen::Index>(std::lround(times[k] * 1000.0));
+    ASSERT_NEAR(sim.t[row], times[k], 1e-12);
+    log.q.row(k) = sim.q.row(row);
+  }
+  const ai::ParameterMap map(truth, ai::FitSpec::all(3));
+  const Eigen::MatrixXd X = ai::predict(map, log, map.nominalTheta(), armopt::test::startState());
+  EXPECT_LT((X.topRows(3).transpose() - log.q).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+// The sensitivities by the chain rule through the Jet step Jacobians are the derivatives of the
+// simulation itself: against central differences of the same simulation.
+TEST(Shooting, SensitivitiesMatchFiniteDifferences) {
+  LogSpec spec;
+  spec.duration = 2.0;
+  const ai::Log log = armopt::test::makeLog(spec);
+  const ad::Model model = armopt::test::nominalArm();
+  for (const auto& fit : {std::string("friction,densities"), std::string("friction:per-joint,density2")}) {
+    const ai::ParameterMap map(model, ai::FitSpec::parse(fit, 3));
+    ai::ShootingSimulator sim(map);
+    const int nf = map.nf(), nx = 6, nc = nx + nf;
+    Eigen::VectorXd theta = map.nominalTheta() * 1.05;
+    Eigen::VectorXd x0 = armopt::test::startState();
+    sim.setTheta(theta);
+    Eigen::MatrixXd X, S, Xa, Xb;
+    const int first = 20, last = 150;
+    sim.simulate(log, first, last, x0, X, S);
+    ASSERT_EQ(S.cols(), (last - first + 1) * nc);
+    Eigen::VectorXd z(nc);
+    z << x0, theta;
+    for (int c = 0; c < nc; ++c) {
+      const double h = 1e-6;
+      Eigen::VectorXd za = z, zb = z;
+      za[c] += h;
+      zb[c] -= h;
+      sim.setTheta(za.tail(nf));
+      sim.simulate(log, first, last, za.head(nx), Xa);
+      sim.setTheta(zb.tail(nf));
+      sim.simulate(log, first, last, zb.head(nx), Xb);
+      const Eigen::MatrixXd fd = (Xa - Xb) / (2 * h);
+      for (int k = 0; k <= last - first; ++k) {
+        const Eigen::VectorXd exact = S.col(static_cast<Eigen::Index>(k) * nc + c);
+        EXPECT_LE((exact - fd.col(k)).cwiseAbs().maxCoeff(), 1e-6 * std::max(1.0, exact.cwiseAbs().maxCoeff()))
+            << fit << ": column " << c << ", sample " << k;
+      }
+    }
+    // Values with and without sensitivities agree (to rounding: the two paths sum the RK4 stages
+    // in different orders).
+    sim.setTheta(theta);
+    sim.simulate(log, first, last, x0, Xa);
+    EXPECT_LT((Xa - X).cwiseAbs().maxCoeff(), 1e-10) << fit;
+  }
+}
