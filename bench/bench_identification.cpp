@@ -91,9 +91,10 @@ void sensitivityBench(benchmark::State& state, ad::DerivativeMethod method) {
     benchmark::DoNotOptimize(S.data());
   }
   state.counters["rk4_steps"] = static_cast<double>(sim.lastSteps());
-  state.counters["us_per_step"] = benchmark::Counter(static_cast<double>(sim.lastSteps()) * 1e-6,
-                                                     benchmark::Counter::kIsIterationInvariantRate |
-                                                         benchmark::Counter::kInvert);
+  // Time per RK4 step with its Jacobians (shown in s: read "4.5e-05" as 45 us).
+  state.counters["per_step"] = benchmark::Counter(static_cast<double>(sim.lastSteps()),
+                                                  benchmark::Counter::kIsIterationInvariantRate |
+                                                      benchmark::Counter::kInvert);
 }
 
 void BM_IdentSensitivitiesJet(benchmark::State& state) { sensitivityBench(state, ad::DerivativeMethod::Jet); }

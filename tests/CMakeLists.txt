@@ -32,7 +32,13 @@ if(identification_test_sources)
   gtest_discover_tests(armopt_identification_tests TEST_FILTER "-Slow*" DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS identification)
   gtest_discover_tests(armopt_identification_tests TEST_FILTER "Slow*" DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "identification;slow" TIMEOUT 900)
+    TEST_LIST armopt_identification_slow_tests PROPERTIES LABELS slow TIMEOUT 900)
+  # A list cannot pass through gtest_discover_tests' PROPERTIES: add the module label afterwards.
+  file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/identification_slow_labels.cmake
+    "foreach(t IN LISTS armopt_identification_slow_tests)\n"
+    "  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"identification;slow\")\n"
+    "endforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/identification_slow_labels.cmake)
 endif()
 if(ARMOPT_BUILD_APPS)
   # armopt::app: the optimize tests call the glue (problem files, ArmDynamics, local error) directly.

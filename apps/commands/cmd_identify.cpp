@@ -12,6 +12,8 @@
 #include "armopt/identification/estimator.hpp"
 #include "armopt/identification/log.hpp"
 
+#include <glog/logging.h>
+
 #include <cmath>
 #include <iostream>
 #include <memory>
@@ -52,6 +54,9 @@ int runIdentify(const IdentifyCliOptions& o, const CLI::App& sub, const armopt::
     throw std::invalid_argument("--sigma-qd: " + o.log + " has no velocity columns (qd1..qd" +
                                 std::to_string(model.nq()) + ")");
   options.sigma_q = sigma_q_given ? o.sigma_q : 0.0;
+  // Ceres reports through glog on stderr (e.g. a rank-deficient covariance, which the fit turns
+  // into a warning of its own); the command keeps stderr for its one line on failure.
+  FLAGS_minloglevel = google::GLOG_FATAL;
   options.sigma_qd = sigma_qd_given ? o.sigma_qd : 0.0;
 
   const ai::FitResult fit = ai::identify(model, log, spec, options);

@@ -10,6 +10,7 @@
 // says so in one line; 1 bad input (problem file, guess, options) — nothing is written.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -46,6 +47,13 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
     if (eq == std::string::npos || eq == 0 || eq + 1 == kv.size())
       throw std::invalid_argument("--ipopt expects KEY=VALUE, got \"" + kv + "\"");
     o.ipopt_options.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
+  }
+  // Before a possibly long solve: the output directories must exist.
+  for (const std::string* f : {&a.out, &a.summary}) {
+    if (f->empty()) continue;
+    const std::filesystem::path dir = std::filesystem::path(*f).parent_path();
+    if (!dir.empty() && !std::filesystem::is_directory(dir))
+      throw std::invalid_argument("cannot write " + *f + ": directory " + dir.string() + " does not exist");
   }
   const ArmProblem problem = loadProblem(a.problem);
   armopt::optimal_control::Trajectory guess;
@@ -90,7 +98,8 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
     std::cerr << "armopt optimize: warning: local error " << format("%.3g", rep.local_error) << " exceeds "
               << (rep.tolerance_given ? "transcription.tolerance " : "the default tolerance ")
               << format("%.3g", rep.tolerance)
-              << (rep.tolerance_given ? " (refinement stopped at its cap)" : " (add intervals or set transcription.tolerance)")
+              << (rep.tolerance_given ? " (refinement stopped: pass or interval cap, or a failed pass; see --verbose)"
+                                      : " (add intervals or set transcription.tolerance)")
               << std::endl;
   }
   return 0;

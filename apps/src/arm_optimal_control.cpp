@@ -51,79 +51,81 @@ double difference_step(double z) {
 // loops the compiler unrolls; constants stay double (a scaling, not a product).
 namespace {
 
-template <int N>
+template <int N, int O>
 struct HD {
-  static constexpr int NH = N * (N + 1) / 2;
+  static constexpr int NH = O == 2 ? N * (N + 1) / 2 : 0;  // order 1: no Hessian part
   double v = 0.0;
   std::array<double, N> g{};
   std::array<double, NH> h{};
 };
 
-template <int N>
-inline HD<N> operator+(const HD<N>& a, const HD<N>& b) {
-  HD<N> r;
+template <int N, int O>
+inline HD<N, O> operator+(const HD<N, O>& a, const HD<N, O>& b) {
+  HD<N, O> r;
   r.v = a.v + b.v;
   for (int i = 0; i < N; ++i) r.g[i] = a.g[i] + b.g[i];
-  for (int i = 0; i < HD<N>::NH; ++i) r.h[i] = a.h[i] + b.h[i];
+  for (int i = 0; i < HD<N, O>::NH; ++i) r.h[i] = a.h[i] + b.h[i];
   return r;
 }
-template <int N>
-inline HD<N> operator-(const HD<N>& a, const HD<N>& b) {
-  HD<N> r;
+template <int N, int O>
+inline HD<N, O> operator-(const HD<N, O>& a, const HD<N, O>& b) {
+  HD<N, O> r;
   r.v = a.v - b.v;
   for (int i = 0; i < N; ++i) r.g[i] = a.g[i] - b.g[i];
-  for (int i = 0; i < HD<N>::NH; ++i) r.h[i] = a.h[i] - b.h[i];
+  for (int i = 0; i < HD<N, O>::NH; ++i) r.h[i] = a.h[i] - b.h[i];
   return r;
 }
-template <int N>
-inline HD<N> operator*(double c, const HD<N>& a) {
-  HD<N> r;
+template <int N, int O>
+inline HD<N, O> operator*(double c, const HD<N, O>& a) {
+  HD<N, O> r;
   r.v = c * a.v;
   for (int i = 0; i < N; ++i) r.g[i] = c * a.g[i];
-  for (int i = 0; i < HD<N>::NH; ++i) r.h[i] = c * a.h[i];
+  for (int i = 0; i < HD<N, O>::NH; ++i) r.h[i] = c * a.h[i];
   return r;
 }
-template <int N>
-inline HD<N>& operator+=(HD<N>& a, const HD<N>& b) {
+template <int N, int O>
+inline HD<N, O>& operator+=(HD<N, O>& a, const HD<N, O>& b) {
   a.v += b.v;
   for (int i = 0; i < N; ++i) a.g[i] += b.g[i];
-  for (int i = 0; i < HD<N>::NH; ++i) a.h[i] += b.h[i];
+  for (int i = 0; i < HD<N, O>::NH; ++i) a.h[i] += b.h[i];
   return a;
 }
 // a += c b (c constant); skipped when c == 0 (axes and offsets are mostly zeros).
-template <int N>
-inline void axpy(HD<N>& a, double c, const HD<N>& b) {
+template <int N, int O>
+inline void axpy(HD<N, O>& a, double c, const HD<N, O>& b) {
   if (c == 0.0) return;
   a.v += c * b.v;
   for (int i = 0; i < N; ++i) a.g[i] += c * b.g[i];
-  for (int i = 0; i < HD<N>::NH; ++i) a.h[i] += c * b.h[i];
+  for (int i = 0; i < HD<N, O>::NH; ++i) a.h[i] += c * b.h[i];
 }
-template <int N>
-inline HD<N> operator*(const HD<N>& a, const HD<N>& b) {
-  HD<N> r;
+template <int N, int O>
+inline HD<N, O> operator*(const HD<N, O>& a, const HD<N, O>& b) {
+  HD<N, O> r;
   r.v = a.v * b.v;
   for (int i = 0; i < N; ++i) r.g[i] = a.v * b.g[i] + b.v * a.g[i];
-  int k = 0;
-  for (int i = 0; i < N; ++i)
-    for (int j = i; j < N; ++j, ++k) r.h[k] = a.v * b.h[k] + b.v * a.h[k] + a.g[i] * b.g[j] + a.g[j] * b.g[i];
+  if constexpr (O == 2) {
+    int k = 0;
+    for (int i = 0; i < N; ++i)
+      for (int j = i; j < N; ++j, ++k) r.h[k] = a.v * b.h[k] + b.v * a.h[k] + a.g[i] * b.g[j] + a.g[j] * b.g[i];
+  }
   return r;
 }
 
-template <int N>
-using HV3 = std::array<HD<N>, 3>;
+template <int N, int O>
+using HV3 = std::array<HD<N, O>, 3>;
 
-template <int N>
-inline HV3<N> operator+(const HV3<N>& a, const HV3<N>& b) {
+template <int N, int O>
+inline HV3<N, O> operator+(const HV3<N, O>& a, const HV3<N, O>& b) {
   return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
 }
-template <int N>
-inline HV3<N> cross(const HV3<N>& a, const HV3<N>& b) {
+template <int N, int O>
+inline HV3<N, O> cross(const HV3<N, O>& a, const HV3<N, O>& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
 // c x v with c constant.
-template <int N>
-inline HV3<N> cross(const Eigen::Vector3d& c, const HV3<N>& v) {
-  HV3<N> r;
+template <int N, int O>
+inline HV3<N, O> cross(const Eigen::Vector3d& c, const HV3<N, O>& v) {
+  HV3<N, O> r;
   axpy(r[0], c[1], v[2]);
   axpy(r[0], -c[2], v[1]);
   axpy(r[1], c[2], v[0]);
@@ -132,8 +134,8 @@ inline HV3<N> cross(const Eigen::Vector3d& c, const HV3<N>& v) {
   axpy(r[2], -c[1], v[0]);
   return r;
 }
-template <int N>
-inline HV3<N> scaled(const Eigen::Vector3d& c, const HD<N>& s) {  // c s
+template <int N, int O>
+inline HV3<N, O> scaled(const Eigen::Vector3d& c, const HD<N, O>& s) {  // c s
   return {c[0] * s, c[1] * s, c[2] * s};
 }
 
@@ -147,27 +149,29 @@ template <int N>
 constexpr int tri(int i, int j) {  // index of h(i, j), i <= j
   return i * N - i * (i - 1) / 2 + (j - i);
 }
-template <int N>
-inline HD<N> operator*(const Uni& a, const HD<N>& b) {
-  HD<N> r;
+template <int N, int O>
+inline HD<N, O> operator*(const Uni& a, const HD<N, O>& b) {
+  HD<N, O> r;
   const int L = a.lane;
   r.v = a.v * b.v;
   for (int i = 0; i < N; ++i) r.g[i] = a.v * b.g[i];
   r.g[L] += a.d1 * b.v;
-  for (int k = 0; k < HD<N>::NH; ++k) r.h[k] = a.v * b.h[k];
-  if (a.d1 != 0.0) {
-    for (int j = L; j < N; ++j) r.h[tri<N>(L, j)] += a.d1 * b.g[j];
-    for (int i = 0; i <= L; ++i) r.h[tri<N>(i, L)] += a.d1 * b.g[i];
+  for (int k = 0; k < HD<N, O>::NH; ++k) r.h[k] = a.v * b.h[k];
+  if constexpr (O == 2) {
+    if (a.d1 != 0.0) {
+      for (int j = L; j < N; ++j) r.h[tri<N>(L, j)] += a.d1 * b.g[j];
+      for (int i = 0; i <= L; ++i) r.h[tri<N>(i, L)] += a.d1 * b.g[i];
+    }
+    r.h[tri<N>(L, L)] += a.d2 * b.v;
   }
-  r.h[tri<N>(L, L)] += a.d2 * b.v;
   return r;
 }
 using Uni3 = std::array<Uni, 3>;
 
 // a x b with b constant.
-template <int N>
-inline HV3<N> cross(const HV3<N>& a, const Eigen::Vector3d& b) {
-  HV3<N> r;
+template <int N, int O>
+inline HV3<N, O> cross(const HV3<N, O>& a, const Eigen::Vector3d& b) {
+  HV3<N, O> r;
   axpy(r[0], b[2], a[1]);
   axpy(r[0], -b[1], a[2]);
   axpy(r[1], b[0], a[2]);
@@ -177,17 +181,17 @@ inline HV3<N> cross(const HV3<N>& a, const Eigen::Vector3d& b) {
   return r;
 }
 // a x b with b univariate (all components in the same lane).
-template <int N>
-inline HV3<N> cross(const HV3<N>& a, const Uni3& b) {
+template <int N, int O>
+inline HV3<N, O> cross(const HV3<N, O>& a, const Uni3& b) {
   return {b[2] * a[1] - b[1] * a[2], b[0] * a[2] - b[2] * a[0], b[1] * a[0] - b[0] * a[1]};
 }
-template <int N>
-inline HV3<N> scale(const Uni& s, const HV3<N>& a) {
+template <int N, int O>
+inline HV3<N, O> scale(const Uni& s, const HV3<N, O>& a) {
   return {s * a[0], s * a[1], s * a[2]};
 }
 
 // Rot(k, q) = k k' + cos q (I - k k') + sin q [k]x; cos q and sin q are univariate in q's lane.
-template <int N>
+template <int N, int O>
 struct HRot {
   Eigen::Vector3d k;
   Uni c, s;
@@ -204,12 +208,12 @@ struct HRot {
       }
   }
   // R v (transpose = false) or R' v (transpose = true).
-  HV3<N> apply(const HV3<N>& v, bool transpose) const {
+  HV3<N, O> apply(const HV3<N, O>& v, bool transpose) const {
     const double t = transpose ? -1.0 : 1.0;
     if (axis >= 0) {
       const int a = axis, b = (a + 1) % 3, cc = (a + 2) % 3;
       const double sg = sign * t;  // R v: [v_b, v_c] -> [c v_b - s v_c, s v_b + c v_c]
-      HV3<N> r;
+      HV3<N, O> r;
       r[a] = v[a];
       if (sg > 0) {
         r[b] = c * v[b] - s * v[cc];
@@ -220,12 +224,12 @@ struct HRot {
       }
       return r;
     }
-    HD<N> kv;
+    HD<N, O> kv;
     for (int j = 0; j < 3; ++j) axpy(kv, k[j], v[j]);
-    const HV3<N> kxv = cross(k, v);
-    HV3<N> r;
+    const HV3<N, O> kxv = cross(k, v);
+    HV3<N, O> r;
     for (int j = 0; j < 3; ++j) {
-      HD<N> perp = v[j];
+      HD<N, O> perp = v[j];
       axpy(perp, -k[j], kv);
       r[j] = c * perp + t * (s * kxv[j]);
       axpy(r[j], k[j], kv);
@@ -251,42 +255,42 @@ struct HRot {
 // link i-1 exerts on link i (moment about o_i and force, frame i), as the RNEA's data.force after
 // its backward pass, and the joint transforms. Viscous friction (linear in qd, added to tau only)
 // is left out: it contributes nothing to second derivatives.
-template <int n>
+template <int n, int O>
 struct HdRnea {
   static constexpr int N = 3 * n;
-  std::vector<HRot<N>> R;
+  std::vector<HRot<N, O>> R;
   std::array<Uni3, n> p;
-  std::array<HV3<N>, n> fa, fl;  // moment about o_i, force; frame i
+  std::array<HV3<N, O>, n> fa, fl;  // moment about o_i, force; frame i
 
   HdRnea(const dynamics::Model& model, const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& a) {
     R.reserve(n);
-    HV3<N> w_prev{}, v_prev{}, acc_a_prev{}, acc_l_prev{};
+    HV3<N, O> w_prev{}, v_prev{}, acc_a_prev{}, acc_l_prev{};
     for (int i = 0; i < n; ++i) {
       const dynamics::Link& l = model.links[static_cast<std::size_t>(i)];
       R.emplace_back(l.axis, x(i), i);
-      const HRot<N>& Ri = R.back();
+      const HRot<N, O>& Ri = R.back();
       const Uni qd{x(n + i), 1.0, 0.0, n + i};
       const Uni qdd{a(i), 1.0, 0.0, 2 * n + i};
       // p = a + R b (a function of q_i alone)
       p[i] = Ri.apply(l.b, false);
       for (int j = 0; j < 3; ++j) p[i][j].v += l.a[j];
       const Eigen::Vector3d s_ang = l.axis, s_lin = l.axis.cross(l.b);
-      HV3<N> w, v, acc_a, acc_l;
+      HV3<N, O> w, v, acc_a, acc_l;
       if (i == 0) {
         const Uni3 g0 = Ri.apply(Eigen::Vector3d(0.0, 0.0, model.gravity), true);
         for (int j = 0; j < 3; ++j) {
           acc_l[j].v = g0[j].v;
           acc_l[j].g[0] = g0[j].d1;
-          acc_l[j].h[tri<N>(0, 0)] = g0[j].d2;
+          if constexpr (O == 2) acc_l[j].h[tri<N>(0, 0)] = g0[j].d2;
         }
       } else {
         w = Ri.apply(w_prev, true);
-        v = Ri.apply(HV3<N>(v_prev + cross(w_prev, p[i])), true);
+        v = Ri.apply(HV3<N, O>(v_prev + cross(w_prev, p[i])), true);
         acc_a = Ri.apply(acc_a_prev, true);
-        acc_l = Ri.apply(HV3<N>(acc_l_prev + cross(acc_a_prev, p[i])), true);
+        acc_l = Ri.apply(HV3<N, O>(acc_l_prev + cross(acc_a_prev, p[i])), true);
         // + w x wJ and w x vJ + v x wJ with wJ = s_ang qd, vJ = s_lin qd
         acc_a = acc_a + scale(qd, cross(w, s_ang));
-        acc_l = acc_l + scale(qd, HV3<N>(cross(w, s_lin) + cross(v, s_ang)));
+        acc_l = acc_l + scale(qd, HV3<N, O>(cross(w, s_lin) + cross(v, s_ang)));
       }
       for (int j = 0; j < 3; ++j) {
         // joint velocity: w += s_ang qd, v += s_lin qd; joint acceleration: acc += s qdd
@@ -305,9 +309,9 @@ struct HdRnea {
       }
       const double m = l.mass();
       const Eigen::Vector3d J = l.inertiaDiagonal();
-      HV3<N> Jw;
+      HV3<N, O> Jw;
       for (int j = 0; j < 3; ++j) Jw[j] = J[j] * w[j];
-      const HV3<N> wxJw = cross(w, Jw), wxv = cross(w, v);
+      const HV3<N, O> wxJw = cross(w, Jw), wxv = cross(w, v);
       for (int j = 0; j < 3; ++j) {
         fa[i][j] = J[j] * acc_a[j] + wxJw[j];
         fl[i][j] = m * (acc_l[j] + wxv[j]);
@@ -319,9 +323,9 @@ struct HdRnea {
     }
     for (int i = n - 1; i > 0; --i) {
       // The child's force about the parent's origin, in the parent's frame: [R n + p x (R f); R f].
-      const HV3<N> Rf = R[i].apply(fl[i], false);
-      const HV3<N> Rn = R[i].apply(fa[i], false);
-      const HV3<N> pxRf = cross(Rf, p[i]);  // = -(p x Rf)
+      const HV3<N, O> Rf = R[i].apply(fl[i], false);
+      const HV3<N, O> Rn = R[i].apply(fa[i], false);
+      const HV3<N, O> pxRf = cross(Rf, p[i]);  // = -(p x Rf)
       for (int j = 0; j < 3; ++j) {
         fa[i - 1][j] += Rn[j] - pxRf[j];
         fl[i - 1][j] += Rf[j];
@@ -331,7 +335,7 @@ struct HdRnea {
 };
 
 template <int N>
-void unpack_hessian(const HD<N>& g, Eigen::MatrixXd& W) {
+void unpack_hessian(const HD<N, 2>& g, Eigen::MatrixXd& W) {
   W.resize(N, N);
   int k = 0;
   for (int i = 0; i < N; ++i)
@@ -342,8 +346,8 @@ void unpack_hessian(const HD<N>& g, Eigen::MatrixXd& W) {
 template <int n>
 void rnea_hessian(const dynamics::Model& model, const Eigen::Ref<const Eigen::VectorXd>& x,
                   const Eigen::VectorXd& a, const Eigen::VectorXd& mu, Eigen::MatrixXd& W) {
-  const HdRnea<n> r(model, x, a);
-  HD<3 * n> g;
+  const HdRnea<n, 2> r(model, x, a);
+  HD<3 * n, 2> g;
   for (int i = 0; i < n; ++i) {
     const dynamics::Link& l = model.links[static_cast<std::size_t>(i)];
     const Eigen::Vector3d s_ang = l.axis, s_lin = l.axis.cross(l.b);
@@ -355,41 +359,61 @@ void rnea_hessian(const dynamics::Model& model, const Eigen::Ref<const Eigen::Ve
   unpack_hessian(g, W);
 }
 
-// G(q, qd, a) = sum_rows lambda_r |y_r|^2 / L_r^2 with y_r the reaction load of the row (f_j, or
-// r_j = S_j' (R_j n_P) with n_P the moment about the pin), as dynamics::jointReactions computes
-// them from the RNEA's forces. W = its Hessian in (q, qd, a), dG_da = its gradient in a.
+// The rows' values g_r = |y_r|^2 / L_r^2 as order-O numbers in (q, qd, a), y_r the reaction load
+// of the row (f_j, or r_j = S_j' (R_j n_P) with n_P the moment about the pin), as
+// dynamics::jointReactions computes them from the RNEA's forces.
+template <int n, int O>
+std::vector<HD<3 * n, O>> load_rows(const dynamics::Model& model, const std::vector<JointLoadConstraint::Row>& rows,
+                                    const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& a) {
+  constexpr int N = 3 * n;
+  const HdRnea<n, O> r(model, x, a);
+  std::vector<HD<N, O>> out(rows.size());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const int j = rows[k].joint;
+    const double c = 1.0 / (rows[k].limit * rows[k].limit);
+    const dynamics::Link& l = model.links[static_cast<std::size_t>(j)];
+    HD<N, O>& g = out[k];
+    if (!rows[k].torque) {
+      const HV3<N, O> f = r.R[j].apply(r.fl[j], false);
+      for (int i = 0; i < 3; ++i) axpy(g, c, HD<N, O>(f[i] * f[i]));
+    } else {
+      const Eigen::Vector3d pin_in_i = l.pin - l.a - l.b;
+      HV3<N, O> nP = r.fa[j];
+      const HV3<N, O> pxF = cross(pin_in_i, r.fl[j]);
+      for (int i = 0; i < 3; ++i) nP[i] = nP[i] - pxF[i];
+      const HV3<N, O> tau = r.R[j].apply(nP, false);
+      const Eigen::Matrix<double, 3, 2> S = dynamics::reactionBasis(l.axis);
+      for (int col = 0; col < 2; ++col) {
+        HD<N, O> rc;
+        for (int i = 0; i < 3; ++i) axpy(rc, S(i, col), tau[i]);
+        axpy(g, c, HD<N, O>(rc * rc));
+      }
+    }
+  }
+  return out;
+}
+
+// G(q, qd, a) = sum_rows lambda_r g_r: W = its Hessian in (q, qd, a), dG_da = its gradient in a.
 template <int n>
 void load_hessian(const dynamics::Model& model, const std::vector<JointLoadConstraint::Row>& rows,
                   const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& a,
                   const Eigen::Ref<const Eigen::VectorXd>& lambda, Eigen::MatrixXd& W, Eigen::VectorXd& dG_da) {
-  constexpr int N = 3 * n;
-  const HdRnea<n> r(model, x, a);
-  HD<N> G;
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const int j = rows[k].joint;
-    const double c = lambda(static_cast<Eigen::Index>(k)) / (rows[k].limit * rows[k].limit);
-    if (c == 0.0) continue;
-    const dynamics::Link& l = model.links[static_cast<std::size_t>(j)];
-    if (!rows[k].torque) {
-      const HV3<N> f = r.R[j].apply(r.fl[j], false);
-      for (int i = 0; i < 3; ++i) axpy(G, c, HD<N>(f[i] * f[i]));
-    } else {
-      const Eigen::Vector3d pin_in_i = l.pin - l.a - l.b;
-      HV3<N> nP = r.fa[j];
-      const HV3<N> pxF = cross(pin_in_i, r.fl[j]);
-      for (int i = 0; i < 3; ++i) nP[i] = nP[i] - pxF[i];
-      const HV3<N> tau = r.R[j].apply(nP, false);
-      const Eigen::Matrix<double, 3, 2> S = dynamics::reactionBasis(l.axis);
-      for (int col = 0; col < 2; ++col) {
-        HD<N> rc;
-        for (int i = 0; i < 3; ++i) axpy(rc, S(i, col), tau[i]);
-        axpy(G, c, HD<N>(rc * rc));
-      }
-    }
-  }
+  const auto g = load_rows<n, 2>(model, rows, x, a);
+  HD<3 * n, 2> G;
+  for (std::size_t k = 0; k < rows.size(); ++k) axpy(G, lambda(static_cast<Eigen::Index>(k)), g[k]);
   unpack_hessian(G, W);
   dG_da.resize(n);
   for (int i = 0; i < n; ++i) dG_da(i) = G.g[2 * n + i];
+}
+
+// The rows' gradients in (q, qd, a): Gy (rows x 3n).
+template <int n>
+void load_gradient(const dynamics::Model& model, const std::vector<JointLoadConstraint::Row>& rows,
+                   const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& a, Eigen::MatrixXd& Gy) {
+  const auto g = load_rows<n, 1>(model, rows, x, a);
+  Gy.resize(static_cast<Eigen::Index>(rows.size()), 3 * n);
+  for (std::size_t k = 0; k < rows.size(); ++k)
+    for (int i = 0; i < 3 * n; ++i) Gy(static_cast<Eigen::Index>(k), i) = g[k].g[i];
 }
 
 // Links for which the exact path is compiled.
@@ -403,6 +427,17 @@ void rnea_hessian_dispatch(const dynamics::Model& model, const Eigen::Ref<const 
     case 3: return rnea_hessian<3>(model, x, a, mu, W);
     case 4: return rnea_hessian<4>(model, x, a, mu, W);
     default: throw std::logic_error("rnea_hessian: no exact path for this many links");
+  }
+}
+
+void load_gradient_dispatch(const dynamics::Model& model, const std::vector<JointLoadConstraint::Row>& rows,
+                            const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::VectorXd& a, Eigen::MatrixXd& Gy) {
+  switch (model.nq()) {
+    case 1: return load_gradient<1>(model, rows, x, a, Gy);
+    case 2: return load_gradient<2>(model, rows, x, a, Gy);
+    case 3: return load_gradient<3>(model, rows, x, a, Gy);
+    case 4: return load_gradient<4>(model, rows, x, a, Gy);
+    default: throw std::logic_error("load_gradient: no exact path for this many links");
   }
 }
 
@@ -579,7 +614,7 @@ struct JointLoadConstraint::Workspace {
   // Second derivatives: qdd and its derivatives, and its Hessian, through the arm's dynamics.
   ArmDynamics dynamics;
   Eigen::VectorXd xdot, a, dG_da, lambda_dyn;
-  Eigen::MatrixXd A, B, W, Z, Hq;
+  Eigen::MatrixXd A, B, W, Z, Hq, Gy;
   explicit Workspace(const dynamics::Model& m)
       : data(m), jet(m), q(m.nq()), qd(m.nq()), u(m.nq()), dynamics(m), xdot(2 * m.nq()), a(m.nq()),
         dG_da(m.nq()), lambda_dyn(Eigen::VectorXd::Zero(2 * m.nq())), A(2 * m.nq(), 2 * m.nq()),
@@ -651,6 +686,19 @@ void JointLoadConstraint::jacobian(const oc::ConstVectorRef& x, const oc::ConstV
                                    oc::MatrixRef Gx, oc::MatrixRef Gu) const {
   const int n = model_->nq(), nx = 2 * n, nz = 3 * n;
   auto& w = *ws_;
+  if (n <= kExactHessianMaxLinks) {
+    // The values from constraintDynamics; the derivatives through the RNEA route (the same loads
+    // at a = qdd): dg/dz = dG/dy E + dG/da qdd_z, first-order forward differentiation.
+    eval(x, u, g);
+    w.dynamics.jacobian(x, u, w.xdot, w.A, w.B);
+    w.a = w.xdot.tail(n);
+    load_gradient_dispatch(*model_, rows_, x, w.a, w.Gy);
+    const auto Ga = w.Gy.rightCols(n);
+    Gx = w.Gy.leftCols(nx);
+    Gx.noalias() += Ga * w.A.bottomRows(n);
+    Gu.noalias() = Ga * w.B.bottomRows(n);
+    return;
+  }
   for (int c0 = 0; c0 < nz; c0 += kLoadLanes) {
     const int lanes = std::min(kLoadLanes, nz - c0);
     auto seed = [&](int index, double value) {

@@ -255,8 +255,11 @@ ArmProblem problemFromJson(const json& j, const std::string& source, const std::
         P.fail("transcription.method",
                "expected \"trapezoidal\" or \"hermite-simpson\", got \"" + ap.transcription.method + "\"");
     }
-    if (jt.contains("intervals"))
+    if (jt.contains("intervals")) {
       ap.transcription.intervals = P.positive_integer(jt["intervals"], "transcription.intervals");
+      if (ap.transcription.intervals > 100000)
+        P.fail("transcription.intervals", "at most 100000, got " + std::to_string(ap.transcription.intervals));
+    }
     if (jt.contains("tolerance")) ap.transcription.tolerance = P.positive(jt["tolerance"], "transcription.tolerance");
   }
 

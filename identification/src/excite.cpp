@@ -11,8 +11,7 @@
 #include <Eigen/Dense>
 
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
+#include <memory>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -40,7 +39,8 @@ Eigen::MatrixXd checkedBounds(const Eigen::MatrixXd& given, int n, double half, 
   return given;
 }
 
-// The design problem: coefficients -> torques -> simulation with sensitivities -> criterion.
+// The design problem: coefficients -> torque shape -> the largest amplitude within the velocity
+// limits -> simulation with sensitivities -> criterion.
 struct Design {
   const ParameterMap* map;
   int n = 0, L = 0;
@@ -50,84 +50,98 @@ struct Design {
   Eigen::MatrixXd vb;     // velocity bounds
   Eigen::VectorXd x0;
   double sigma_q = 1e-3, sigma_qd = 0.0, max_substep = 0.01;
-  int evaluations = 0;
-  // Cache of the last evaluation (COBYLA asks for the objective and then the constraints at x).
+  int evaluations = 0;       // criterion evaluations (simulations with sensitivities)
+  int value_runs = 0;        // velocity checks (simulations without)
+  std::unique_ptr<ShootingSimulator> sim;  // for the velocity checks
+  Log log;
+  // Cache of the last point.
   std::vector<double> last_x;
-  double last_f = 0.0;
-  Eigen::VectorXd last_violation;  // per joint: max |qd - mid| / half - 1
-  // The best feasible point of every evaluation (COBYLA may end on an infeasible one).
-  std::vector<double> best_x;
-  double best_f = std::numeric_limits<double>::infinity();
+  double last_f = 0.0, last_scale = 0.0;
+  Eigen::MatrixXd last_u;
 
   int dim() const { return n * 2 * L; }
 
-  Eigen::MatrixXd torques(const std::vector<double>& c) const {
-    Eigen::MatrixXd u(t.size(), n);
+  // The torques of coefficients c at amplitude `scale` in (0, 1]: each joint's series divided by
+  // the largest peak over the joints (relative to its bounds), so that at scale 1 the joint with
+  // the largest one reaches its bound and the others keep their proportions.
+  Eigen::MatrixXd torques(const std::vector<double>& c, double scale) const {
+    Eigen::MatrixXd g(t.size(), n);
+    double peak = 0.0;
     for (int i = 0; i < n; ++i) {
       const Eigen::Map<const Eigen::VectorXd> ci(c.data() + static_cast<std::ptrdiff_t>(i) * 2 * L, 2 * L);
-      const Eigen::VectorXd g = basis * ci;
-      const double peak = g.cwiseAbs().maxCoeff();
+      g.col(i) = basis * ci;
+      peak = std::max(peak, g.col(i).cwiseAbs().maxCoeff());
+    }
+    Eigen::MatrixXd u(t.size(), n);
+    for (int i = 0; i < n; ++i) {
       const double mid = 0.5 * (ub(i, 0) + ub(i, 1)), half = 0.5 * (ub(i, 1) - ub(i, 0));
-      u.col(i) = Eigen::VectorXd::Constant(t.size(), mid) + (half / std::max(1.0, peak)) * g;
+      u.col(i) = Eigen::VectorXd::Constant(t.size(), mid) + (peak > 1e-12 ? scale * half / peak : 0.0) * g.col(i);
     }
     return u;
   }
 
-  // log det of the relative covariance of theta, and the velocity-limit violations.
-  void evaluate(const Eigen::MatrixXd& u, double& f, Eigen::VectorXd& violation) {
-    ++evaluations;
-    Eigen::MatrixXd qd;
-    violation = Eigen::VectorXd::Constant(n, 0.0);
+  // max over joints and samples of |qd - mid| / half - 1 (<= 0: within the limits).
+  double violation(const Eigen::MatrixXd& u) {
+    ++value_runs;
+    log.u = u;
+    Eigen::MatrixXd X;
     try {
-      const Eigen::MatrixXd C = predictedCovariance(*map, t, u, x0, sigma_q, sigma_qd, max_substep, &qd);
-      const Eigen::VectorXd s = map->scale();
-      const Eigen::MatrixXd rel = s.cwiseInverse().asDiagonal() * C * s.cwiseInverse().asDiagonal();
-      Eigen::LLT<Eigen::MatrixXd> llt(rel);
-      if (llt.info() != Eigen::Success || !rel.allFinite()) {
-        f = kInfeasible;
-      } else {
-        f = 2.0 * llt.matrixL().toDenseMatrix().diagonal().array().log().sum();
-      }
-      for (int i = 0; i < n; ++i) {
-        const double mid = 0.5 * (vb(i, 0) + vb(i, 1)), half = 0.5 * (vb(i, 1) - vb(i, 0));
-        violation[i] = (qd.col(i).array() - mid).abs().maxCoeff() / half - 1.0;
-      }
+      sim->simulate(log, 0, log.samples() - 1, x0, X);
     } catch (const std::exception&) {
-      f = kInfeasible;  // the simulation failed (absurd speeds): no design
-      violation.setConstant(1e3);
+      return 1e3;
     }
-    if (!std::isfinite(f)) f = kInfeasible;
+    if (!X.allFinite()) return 1e3;
+    double v = -1.0;
+    for (int i = 0; i < n; ++i) {
+      const double mid = 0.5 * (vb(i, 0) + vb(i, 1)), half = 0.5 * (vb(i, 1) - vb(i, 0));
+      v = std::max(v, (X.row(n + i).array() - mid).abs().maxCoeff() / half - 1.0);
+    }
+    return v;
+  }
+
+  // The largest amplitude in (0, 1] whose motion stays within the velocity limits, by bisection
+  // (to 1/64; the motion grows with the amplitude, if not always monotonically: the amplitude
+  // returned is one that was checked). 0 when not even 1/64 is within them.
+  double feasibleScale(const std::vector<double>& c) {
+    if (violation(torques(c, 1.0)) <= 0.0) return 1.0;
+    double lo = 0.0, hi = 1.0;
+    for (int k = 0; k < 6; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (violation(torques(c, mid)) <= 0.0 ? lo : hi) = mid;
+    }
+    return lo;
+  }
+
+  // log det of the relative covariance of theta.
+  double criterion(const Eigen::MatrixXd& u) {
+    ++evaluations;
+    try {
+      const Eigen::MatrixXd C = predictedCovariance(*map, t, u, x0, sigma_q, sigma_qd, max_substep);
+      const Eigen::VectorXd s = map->scale().cwiseInverse();
+      const Eigen::MatrixXd rel = s.asDiagonal() * C * s.asDiagonal();
+      Eigen::LLT<Eigen::MatrixXd> llt(rel);
+      if (llt.info() != Eigen::Success || !rel.allFinite()) return kInfeasible;
+      const double f = 2.0 * Eigen::MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+      return std::isfinite(f) ? f : kInfeasible;
+    } catch (const std::exception&) {
+      return kInfeasible;
+    }
   }
 
   void at(const std::vector<double>& x) {
     if (x == last_x) return;
     last_x = x;
-    evaluate(torques(x), last_f, last_violation);
-    if (std::getenv("ARMOPT_DEBUG_EXCITE")) std::fprintf(stderr, "eval %d f %.4f viol %.4f\n", evaluations, last_f, last_violation.maxCoeff());
-    if (last_violation.maxCoeff() <= 0.0 && last_f < best_f) {
-      best_f = last_f;
-      best_x = x;
-    }
+    last_scale = feasibleScale(x);
+    last_u = torques(x, last_scale);
+    last_f = last_scale > 0.0 ? criterion(last_u) : kInfeasible;
   }
 };
 
 double objective(const std::vector<double>& x, std::vector<double>& grad, void* data) {
-  (void)grad;  // COBYLA is derivative-free
+  (void)grad;  // derivative-free
   auto* d = static_cast<Design*>(data);
   d->at(x);
   return d->last_f;
-}
-
-struct ConstraintData {
-  Design* design;
-  int joint;
-};
-
-double velocityConstraint(const std::vector<double>& x, std::vector<double>& grad, void* data) {
-  (void)grad;
-  auto* c = static_cast<ConstraintData*>(data);
-  c->design->at(x);
-  return c->design->last_violation[c->joint];
 }
 
 }  // namespace
@@ -218,6 +232,10 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   d.sigma_q = o.sigma_q;
   d.sigma_qd = o.sigma_qd;
   d.max_substep = o.max_substep > 0.0 ? o.max_substep : std::min(1.0 / o.rate, 0.01);
+  d.sim = std::make_unique<ShootingSimulator>(map, d.max_substep);
+  d.log.t = d.t;
+  d.log.q = Eigen::MatrixXd::Zero(d.t.size(), n);
+  d.log.qd = Eigen::MatrixXd(d.t.size(), 0);
   const double f0 = o.base_frequency > 0.0 ? o.base_frequency : 1.0 / o.duration;
   d.basis.resize(d.t.size(), 2 * d.L);
   for (Eigen::Index k = 0; k < d.t.size(); ++k)
@@ -232,86 +250,73 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   res.parameters = map.names();
   res.model_value = map.modelValues();
 
-  // The plain sum-of-sines input: equal amplitudes, Schroeder phases phi_l = -pi l (l - 1) / L
-  // (low crest factor), one phase offset per joint; scaled down until the velocity limits hold.
+  // The plain sum-of-sines input: on every joint equal amplitudes at every harmonic with Schroeder
+  // phases phi_l = -pi l (l - 1) / L (a low crest factor), shifted by 2 pi i / n per joint, each
+  // joint normalised to its own torque bound; then the largest amplitude within the velocity
+  // limits, as for the designs.
   std::vector<double> plain(static_cast<std::size_t>(d.dim()));
-  for (int i = 0; i < n; ++i)
-    for (int l = 0; l < d.L; ++l) {
-      const double phi = -std::numbers::pi * (l + 1) * l / d.L + 2.0 * std::numbers::pi * i / n;
-      plain[static_cast<std::size_t>(i * 2 * d.L + 2 * l)] = std::cos(phi);
-      plain[static_cast<std::size_t>(i * 2 * d.L + 2 * l + 1)] = std::sin(phi);
-    }
-  // Normalised so that each joint's series peaks at 1 (full torque); then scaled down in steps of
-  // 0.8 until the velocity limits hold.
   for (int i = 0; i < n; ++i) {
     Eigen::Map<Eigen::VectorXd> ci(plain.data() + static_cast<std::ptrdiff_t>(i) * 2 * d.L, 2 * d.L);
+    for (int l = 0; l < d.L; ++l) {
+      const double phi = -std::numbers::pi * (l + 1) * l / d.L + 2.0 * std::numbers::pi * i / n;
+      ci[2 * l] = std::cos(phi);
+      ci[2 * l + 1] = std::sin(phi);
+    }
     const double peak = (d.basis * ci).cwiseAbs().maxCoeff();
     ci /= peak;
   }
-  {
-    double f = 0.0, scale = 1.0;
-    Eigen::VectorXd violation;
-    std::vector<double> x = plain;
-    for (int attempt = 0; attempt < 12; ++attempt) {
-      for (std::size_t k = 0; k < x.size(); ++k) x[k] = scale * plain[k];
-      d.evaluate(d.torques(x), f, violation);
-      if (violation.maxCoeff() <= 0.0 || attempt == 11) break;
-      scale *= 0.8;
-    }
-    res.baseline_u = d.torques(x);
-    res.baseline_scale = scale;
-    res.baseline_log_det = f;
-    res.baseline_std =
-        predictedCovariance(map, d.t, res.baseline_u, d.x0, d.sigma_q, d.sigma_qd, d.max_substep).diagonal().cwiseSqrt();
-    for (std::size_t k = 0; k < x.size(); ++k) plain[k] = x[k];  // the first start: the baseline itself
-  }
+  d.at(plain);
+  res.baseline_u = d.last_u;
+  res.baseline_scale = d.last_scale;
+  res.baseline_log_det = d.last_f;
 
-  // Multi-start COBYLA.
+  // Multi-start BOBYQA on the shape coefficients (the amplitude follows from the velocity limits).
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  std::vector<double> fallback_x;  // the least infeasible end point, if nothing feasible is found
-  double fallback_violation = std::numeric_limits<double>::infinity();
+  std::vector<double> best_x = plain;
+  double best_f = d.last_f;
   for (int s = 0; s < o.starts; ++s) {
     std::vector<double> x(static_cast<std::size_t>(d.dim()));
-    if (s == 0) {
-      x = plain;  // the baseline: a feasible start (when it is)
-    } else {
+    if (s == 0)
+      x = plain;
+    else
       for (double& v : x) v = uniform(rng);
-    }
-    nlopt::opt opt(nlopt::LN_COBYLA, static_cast<unsigned>(d.dim()));
+    nlopt::opt opt(nlopt::LN_BOBYQA, static_cast<unsigned>(d.dim()));
     opt.set_lower_bounds(-1.0);
     opt.set_upper_bounds(1.0);
     opt.set_min_objective(objective, &d);
-    std::vector<ConstraintData> cons;
-    cons.reserve(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) cons.push_back({&d, i});
-    for (auto& c : cons) opt.add_inequality_constraint(velocityConstraint, &c, 1e-6);
     opt.set_maxeval(o.max_evaluations);
     opt.set_xtol_rel(1e-4);
     opt.set_ftol_abs(1e-4);  // log det: 1e-4 = 0.01 % in the product of the variances
-    opt.set_initial_step(std::getenv("ARMOPT_STEP") ? std::atof(std::getenv("ARMOPT_STEP")) : 0.25);
+    opt.set_initial_step(0.2);
     double f = 0.0;
     try {
       opt.optimize(x, f);
     } catch (const std::exception&) {
-      // roundoff-limited and the like: the evaluations so far count
+      // roundoff-limited and the like: x holds the best point so far
     }
     d.at(x);
-    if (d.last_violation.maxCoeff() < fallback_violation) {
-      fallback_violation = d.last_violation.maxCoeff();
-      fallback_x = x;
+    if (d.last_f < best_f) {
+      best_f = d.last_f;
+      best_x = x;
     }
     ++res.starts;
   }
-  res.feasible = !d.best_x.empty();
-  const std::vector<double> chosen = res.feasible ? d.best_x : fallback_x;
-  d.at(chosen);
-  res.u = d.torques(chosen);
+  d.at(best_x);
+  res.u = d.last_u;
   res.log_det = d.last_f;
-  res.max_velocity_ratio = 1.0 + d.last_violation.maxCoeff();
+  res.feasible = d.last_scale > 0.0;
+  res.max_velocity_ratio = 1.0 + d.violation(res.u);
   res.predicted_std =
       predictedCovariance(map, d.t, res.u, d.x0, d.sigma_q, d.sigma_qd, d.max_substep).diagonal().cwiseSqrt();
+  res.baseline_std = res.baseline_scale > 0.0
+                         ? Eigen::VectorXd(predictedCovariance(map, d.t, res.baseline_u, d.x0, d.sigma_q, d.sigma_qd,
+                                                               d.max_substep)
+                                               .diagonal()
+                                               .cwiseSqrt())
+                         : Eigen::VectorXd::Constant(map.nf(), std::numeric_limits<double>::quiet_NaN());
   res.evaluations = d.evaluations;
+  res.velocity_checks = d.value_runs;
   res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   return res;
 }

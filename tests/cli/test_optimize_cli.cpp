@@ -159,6 +159,8 @@ TEST_F(CliOptimize, BadInputIsRefusedWithOneLineAndNoFile) {
                 "armopt optimize: ", {"nope.csv"}, before);
   expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "traj.csv", "--ipopt", "tol"})),
                 "armopt optimize: ", {"--ipopt"}, before);
+  expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "no/such/dir/traj.csv"})), "armopt optimize: ",
+                {"no/such/dir"}, before);
   // CLI11's own checks: a required option, a range.
   const auto missing = run(args({"optimize", "--out", "traj.csv"}));
   EXPECT_NE(missing.code, 0);

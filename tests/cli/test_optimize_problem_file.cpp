@@ -211,6 +211,7 @@ TEST(ProblemFile, EveryBadKeyIsRefusedNamingIt) {
       {"transcription.method", [](json& j) { j["transcription"]["method"] = "euler"; }},
       {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 0; }},
       {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 2.5; }},
+      {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 1000000; }},
       {"transcription.tolerance", [](json& j) { j["transcription"]["tolerance"] = 0.0; }},
       {"transcription.order", [](json& j) { j["transcription"]["order"] = 4; }},
       {"solver.name", [](json& j) { j["solver"]["name"] = "snopt"; }},

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <random>
 #include <string>
@@ -24,6 +25,12 @@ const Eigen::Vector4d kTruth(2970.0, 2430.0, 2970.0, 0.35);  // densities x1.1, 
 bool mentions(const std::vector<std::string>& warnings, const std::string& part) {
   return std::any_of(warnings.begin(), warnings.end(),
                      [&](const std::string& w) { return w.find(part) != std::string::npos; });
+}
+
+std::string g(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
 }
 
 std::string joined(const std::vector<std::string>& warnings) {
@@ -74,8 +81,9 @@ TEST_P(Noisy, StandardErrorsAtTheCramerRaoBound) {
       armopt::test::cramerRaoBound(armopt::test::trueArm(), armopt::test::excitingInput(spec.duration, spec.rate), spec);
   for (int j = 0; j < 4; ++j) {
     const double bound = std::sqrt(crlb(j, j));
-    RecordProperty(r.parameters[j] + "_std_over_crlb", std::to_string(r.std[j] / bound));
-    RecordProperty(r.parameters[j] + "_crlb_relative", std::to_string(bound / kTruth[j]));
+    RecordProperty(r.parameters[j] + "_std_over_crlb", g(r.std[j] / bound));
+    RecordProperty(r.parameters[j] + "_crlb_relative", g(bound / kTruth[j]));
+    RecordProperty(r.parameters[j] + "_error_over_std", g((r.estimate[j] - kTruth[j]) / r.std[j]));
     EXPECT_LT(r.std[j], 1.5 * bound) << r.parameters[j];
     EXPECT_GT(r.std[j], bound / 1.5) << r.parameters[j];
     EXPECT_LT(std::abs(r.estimate[j] - kTruth[j]), 4.0 * r.std[j]) << r.parameters[j];

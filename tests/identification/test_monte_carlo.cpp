@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 namespace ai = armopt::identification;
@@ -42,7 +43,9 @@ TEST(SlowMonteCarlo, ReportedStandardErrorsMatchTheSpread) {
       ((estimates.rowwise() - mean).array().square().colwise().sum() / (fits - 1)).sqrt();
   const Eigen::RowVectorXd reported = stds.colwise().mean();
   for (int j = 0; j < 4; ++j) {
-    RecordProperty("spread_over_reported_" + std::to_string(j), std::to_string(spread[j] / reported[j]));
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", spread[j] / reported[j]);
+    RecordProperty("spread_over_reported_" + std::to_string(j), buf);
     EXPECT_NEAR(spread[j] / reported[j], 1.0, 0.3) << "parameter " << j << ": spread " << spread[j] << ", reported "
                                                    << reported[j];
     EXPECT_LT(std::abs(mean[j] - truth[j]), 4.0 * reported[j] / std::sqrt(fits)) << "parameter " << j << " is biased";

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -42,8 +43,9 @@ TEST(Shooting, Rk4SubstepsAreAccurateFarBelowTheNoise) {
   const ai::Log log = armopt::test::makeLog(spec);
   const double e10 = maxAngleError(log, 10e-3), e5 = maxAngleError(log, 5e-3), e2 = maxAngleError(log, 2e-3),
                e1 = maxAngleError(log, 1e-3);
-  RecordProperty("max_error_10ms", std::to_string(e10));
-  RecordProperty("max_error_2ms", std::to_string(e2));
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "10ms %.3g 5ms %.3g 2ms %.3g 1ms %.3g", e10, e5, e2, e1);
+  RecordProperty("max_angle_error", buf);
   EXPECT_GT(e10, 1e-5);  // a bias of ~5 % of the noise level: visible in a fit
   EXPECT_LT(e2, 1e-6);   // 1000x below sigma_q = 1e-3 rad
   EXPECT_LT(e1, 2e-8);

@@ -89,12 +89,13 @@ class ArmDynamics : public oc::ContinuousDynamics {
 /// Reaction-load limits at every node: one row per limited load, g = |f_i|^2 / F_i^2 <= 1 (force
 /// of link i-1 on link i) or |r_i|^2 / R_i^2 <= 1 (constraint torque about the pin), the loads of
 /// dynamics::constraintDynamics (design.md, "Tables"). The squared norm keeps g smooth where the
-/// load vanishes; dividing by the squared limit keeps the row O(1) for Ipopt. Jacobian: exact, by
-/// Jets through constraintDynamics. Hessian: up to 4 links EXACT (to rounding): the loads are
-/// those of the RNEA at a = qdd(x, u) (dynamics::jointReactions' route, the same loads), so with
-/// G(q, qd, a) = sum lambda_r g_r,  H = Z' W Z + sum_k dG/da_k d2 qdd_k/dz2,  W the Hessian of G
-/// by second-order forward differentiation and the last term ArmDynamics::hessian. Beyond 4
-/// links the interface's default APPROXIMATION (central differences of the exact Jacobian).
+/// load vanishes; dividing by the squared limit keeps the row O(1) for Ipopt. Values: from
+/// constraintDynamics. Derivatives up to 4 links: the loads are those of the RNEA at
+/// a = qdd(x, u) (dynamics::jointReactions' route: the same loads), so with g(z) = G(q, qd, qdd(z))
+///   Jacobian  dG/dy E + dG/da qdd_z                        (first-order forward differentiation),
+///   Hessian   Z' W Z + sum_k dG/da_k d2 qdd_k/dz2            (second-order; ArmDynamics::hessian),
+/// both EXACT to rounding. Beyond 4 links: Jacobian exact by Jets through constraintDynamics,
+/// Hessian the interface's default APPROXIMATION (central differences of that Jacobian).
 class JointLoadConstraint : public oc::PathConstraint {
  public:
   struct Row {

@@ -20,7 +20,7 @@
 // - bounds absent: unbounded. A joint's [lo, hi] may be null (no bound on that joint) and lo or
 //   hi may be null (that side open). joint_force / joint_torque: positive limits, null = none;
 // - cost absent: {"effort": 1}. cost given: weights not named are 0; weights are >= 0;
-// - transcription: hermite-simpson, 50 intervals, no tolerance (no refinement);
+// - transcription: hermite-simpson, 50 intervals (at most 100000), no tolerance (no refinement);
 // - solver: ipopt, tol 1e-8, max_iter 3000, hessian exact. `algorithm` belongs to nlopt only
 //   (default LD_SLSQP), `hessian` to ipopt only; for nlopt `tol` is NLopt's ftol_rel and
 //   `max_iter` its max_eval;

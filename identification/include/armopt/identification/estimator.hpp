@@ -4,35 +4,47 @@
 // The fit, in three stages:
 // 1. Equation error (equation_error.hpp): linear least squares of the inverse dynamics, which are
 //    linear in the densities and k, on smoothed derivatives of the log: a start that needs no guess.
-// 2. Multiple shooting (Ceres, Levenberg-Marquardt): the log is cut into segments of about
-//    `segment_duration`; each segment has its own initial state as unknowns and one residual block
-//    (ShootingCost) that re-simulates only that segment from it (the cost of an iteration is linear
-//    in the log's length) and returns
+// 2. Multiple shooting (Ceres, Levenberg-Marquardt, sparse normal Cholesky): the log is cut into
+//    segments of about `segment_duration`; each segment has its own initial state as unknowns and
+//    one residual block (ShootingCost) that re-simulates only that segment from it (the cost of an
+//    iteration is linear in the log's length) and returns
 //      (measured - simulated) q / sigma_q   and, when the log has velocities,  qd / sigma_qd
 //    at every sample of the segment, plus a continuity residual  w (x_end - s_next)  tying the
-//    segment's end to the next segment's start. The segments keep the fit from being trapped
-//    by the long horizon: errors cannot accumulate over more than one segment.
+//    segment's end to the next segment's start. The segments keep the fit from being trapped by
+//    the long horizon (a 10 s single-shooting fit of this arm from 10 % off diverges): errors
+//    cannot grow over more than one segment. This stage integrates with coarser RK4 steps
+//    (`multiple_shooting_substep`, 10 ms) and loose tolerances: it only has to reach the basin.
 // 3. Single shooting from the multiple-shooting optimum: one initial state x0 at the log's first
 //    sample and the parameters, no continuity penalty (whose finite weight leaves a small bias),
-//    the maximum-likelihood estimate for Gaussian noise. The covariance is taken here.
+//    RK4 at `max_substep` (2 ms), Gauss-Newton steps (negligible initial damping): the maximum-
+//    likelihood estimate for Gaussian noise, typically in 2-3 iterations. The covariance is taken
+//    here, with ceres::Covariance (dense SVD) at the optimum.
 //
 // Unknowns: the fitted parameters (scaled, parameters.hpp; one Ceres block each, with lower bounds:
 // densities > 1e-3 of the model's, k >= 0) and the initial states (nuisance: estimated, never
 // taken from the first sample). The bounds are always on in stage 2; in stage 3 only when a
 // parameter starts within 5 % of its bound or the fit crosses one (then it is redone with them):
 // a bounded Ceres problem evaluates the Jacobian at every candidate step, one more simulation
-// with sensitivities at the end of the fit. Derivatives are exact (shooting.hpp). Optional robust loss: Huber
-// on every measured value (a row of a residual block, not the block, so one bad sample does not
-// discount its whole segment), applied as ceres::HuberLoss through pseudo-residuals
-// r~ = sign(r) sqrt(rho(r^2)) so that Ceres minimises exactly sum rho.
+// with sensitivities at the end of the fit. Derivatives are exact (shooting.hpp).
+//
+// Robust loss (optional): Huber on every measured value (a row of a residual block, not the
+// block, so one bad sample does not discount its whole segment), applied as ceres::HuberLoss
+// through pseudo-residuals r~ = sign(r) sqrt(rho(r^2)), so that Ceres minimises exactly sum rho,
+// in stage 3 (stage 2 stays quadratic: far from the optimum nearly every residual is past the
+// threshold and Levenberg-Marquardt crawls). Its threshold is `huber_threshold` noise levels, the
+// noise levels are then estimated by the median absolute deviation, and stage 3 is repeated until
+// they settle. Its covariance is the Gauss-Newton one of the pseudo-residuals (outliers carry
+// little weight), not rescaled: an approximation of the M-estimator's sandwich covariance.
 //
 // Noise levels and the covariance. With sigma_q (and sigma_qd, when the log has velocities) given,
 // the weights are 1/sigma and the covariance is (J^T J)^-1 unscaled: the user vouches for the noise
-// level, and a reduced chi-square far from 1 is reported as a warning. A noise level not given is
-// estimated from the residuals of that channel (the equation-error smoothing first, then the
-// multiple-shooting fit; the median absolute deviation with Huber), and the covariance is then
-// scaled by s^2 = SSR_w / (m - p) (weighted residuals, m residuals, p unknowns including x0),
-// the usual estimate of the residual variance.
+// level, and residuals more than sqrt(2) off it are reported as a warning. A noise level not given
+// is estimated from the residuals of its channel: provisionally from the equation-error smoothing,
+// then from the multiple-shooting fit (these weight stage 3) and finally from the single-shooting
+// fit (reported; stage 3 is repeated only if the ratio of the q and qd levels moved by more than
+// 30 %, since a common factor does not move the optimum). The covariance is then scaled by
+// s^2 = SSR_w / (m - p) (stage 3's weighted residuals, m residuals, p unknowns including x0), the
+// usual estimate of the residual variance: the standard errors then follow the actual scatter.
 //
 // Identifiability. From the information matrix F = J^T J / s^2 of the final fit, with the initial
 // state marginalised out and the parameters relative to the model's values:

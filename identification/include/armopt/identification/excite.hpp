@@ -14,14 +14,19 @@
 // q (and qd, when the experiment will log it) to (x0, theta) by the step's Phi_x / Phi_p chain
 // (shooting.hpp), at the model's values, with noise levels sigma_q, sigma_qd:
 //   F = sum_k S_k^T W S_k,  Cov = (F_tt - F_tx F_xx^-1 F_xt)^-1.
-// Velocity limits are inequality constraints on the simulated qd at the samples.
+// Velocity limits: the coefficients fix the shape of the torques; their amplitude (1 = the joint
+// with the largest normalised peak at its torque bound) is the largest in (0, 1] whose simulated
+// qd stays within the limits at every sample, found by bisection with cheap simulations without
+// sensitivities. So every point the optimiser sees is feasible. (Treated as inequality constraints
+// for COBYLA instead, the velocity limits, maxima over a whole simulated motion, left it stranded
+// on infeasible points.)
 //
-// Optimiser: NLopt's COBYLA (derivative-free, with nonlinear inequality constraints: the criterion
-// is a whole simulation with sensitivities, and its gradient would need second-order ones), run to
-// convergence or its evaluation budget from several starts (a sum-of-sines start and seeded random
-// ones); the best feasible optimum wins. The result is compared with the plain sum-of-sines input of
-// the same bounds (equal amplitudes at every harmonic, Schroeder phases, scaled down until it too
-// meets the velocity limits).
+// Optimiser: NLopt's BOBYQA (derivative-free, bounded: the criterion is a whole simulation with
+// sensitivities, whose gradient would need second-order ones), run to convergence or its
+// evaluation budget from several starts (the sum-of-sines baseline and seeded random ones); the
+// best optimum wins. The result is compared with the plain sum-of-sines input of the same bounds
+// (equal amplitudes at every harmonic, Schroeder phases, at the largest amplitude within the
+// velocity limits).
 #pragma once
 
 #include "armopt/dynamics/model.hpp"
@@ -46,7 +51,10 @@ struct ExcitationOptions {
   int harmonics = 3;
   double base_frequency = 0.0;  // f0 (Hz); 0: 1 / duration
   int starts = 3;
-  int max_evaluations = 150;  // per start
+  // Criterion evaluations per start; each is a simulation with sensitivities (~50 ms for 10 s at
+  // 100 Hz on the 3-link arm) plus ~7 without (the amplitude bisection): the default design of a
+  // 10 s experiment takes ~20 s.
+  int max_evaluations = 100;
   // Noise levels the experiment will have (rad, rad/s); sigma_qd = 0: angles only.
   double sigma_q = 1e-3;
   double sigma_qd = 0.0;
@@ -67,8 +75,9 @@ struct ExcitationResult {
   Eigen::VectorXd model_value;             // the parameters' model values
   double log_det = 0.0, baseline_log_det = 0.0;  // of the relative covariance
   double max_velocity_ratio = 0.0;         // max |qd - mid| / half over joints and samples (<= 1)
-  double baseline_scale = 1.0;             // amplitude factor the baseline needed for the qd limits
-  int evaluations = 0;
+  double baseline_scale = 1.0;             // amplitude of the baseline (1 = full torque bounds)
+  int evaluations = 0;      // criterion evaluations (simulations with sensitivities)
+  int velocity_checks = 0;  // simulations without
   int starts = 0;
   bool feasible = false;
   double solve_seconds = 0.0;

@@ -1,0 +1,108 @@
+// Excitation design (excite.hpp): the designed torques respect the torque bounds exactly and the
+// velocity limits in a simulation by DOPRI5, they beat the plain sum-of-sines input of the same
+// bounds on the criterion, and the predicted standard errors are what the estimator then reports
+// on a log recorded with them.
+#include "fixtures.hpp"
+
+#include "armopt/identification/estimator.hpp"
+#include "armopt/identification/excite.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+namespace ai = armopt::identification;
+namespace ad = armopt::dynamics;
+
+namespace {
+
+ai::ExcitationOptions smallDesign() {
+  ai::ExcitationOptions o;
+  o.duration = 4.0;
+  o.rate = 50.0;
+  o.harmonics = 2;
+  o.starts = 2;
+  o.max_evaluations = 40;
+  o.bounds_u.resize(3, 2);
+  o.bounds_u << -20, 20, -15, 25, -8, 8;  // joint 2 offset: not necessarily symmetric
+  o.bounds_qd.resize(3, 2);
+  o.bounds_qd << -6, 6, -6, 6, -6, 6;
+  return o;
+}
+
+}  // namespace
+
+TEST(Excite, RestStateHangs) {
+  const Eigen::VectorXd x = ai::restState(ad::defaultArm());
+  ASSERT_EQ(x.size(), 6);
+  EXPECT_NEAR(x[0], 0.0, 1e-9);  // joint 1's axis is vertical: gravity does not turn it
+  EXPECT_NEAR(x[1], -std::numbers::pi / 2, 1e-6);
+  EXPECT_NEAR(x[2], 0.0, 1e-6);
+  EXPECT_TRUE(x.tail(3).isZero(0.0));
+}
+
+TEST(Excite, DesignBeatsSumOfSinesWithinTheLimits) {
+  const ad::Model model = ad::defaultArm();
+  const ai::ExcitationOptions o = smallDesign();
+  const ai::ExcitationResult r = ai::designExcitation(model, o);
+  ASSERT_TRUE(r.feasible);
+  ASSERT_EQ(r.u.rows(), 201);
+  ASSERT_EQ(r.u.cols(), 3);
+  EXPECT_EQ(r.parameters, (std::vector<std::string>{"density1", "density2", "density3", "friction"}));
+  // Torque bounds hold by construction.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GE(r.u.col(i).minCoeff(), o.bounds_u(i, 0) - 1e-12);
+    EXPECT_LE(r.u.col(i).maxCoeff(), o.bounds_u(i, 1) + 1e-12);
+  }
+  // Velocity limits hold in an independent simulation (DOPRI5, rtol 1e-10) of the held torques.
+  const auto sim = ad::simulate(model, ai::restState(model), ad::Input::zeroOrderHold(r.t, r.u), o.duration, o.rate);
+  EXPECT_LE(sim.qd.cwiseAbs().maxCoeff(), 6.0 * 1.001);
+  EXPECT_LE(r.max_velocity_ratio, 1.0);
+  // A real improvement over the plain input of the same bounds: the optimum of a search that
+  // starts from it.
+  EXPECT_LT(r.log_det, r.baseline_log_det - 0.5);
+  EXPECT_GT(r.evaluations, 40);
+  EXPECT_EQ(r.starts, 2);
+  // Deterministic for a seed.
+  const ai::ExcitationResult again = ai::designExcitation(model, o);
+  EXPECT_EQ(again.u, r.u);
+}
+
+// The prediction is the estimator's own error bar: record a noisy log of the truth under the
+// designed input, fit it, and compare.
+TEST(Excite, PredictedStandardErrorsMatchTheFit) {
+  const ad::Model nominal = ad::defaultArm();
+  ai::ExcitationOptions o = smallDesign();
+  o.starts = 1;
+  o.max_evaluations = 20;
+  const ai::ExcitationResult r = ai::designExcitation(nominal, o);
+  ASSERT_TRUE(r.feasible);
+  armopt::test::LogSpec spec;
+  spec.duration = o.duration;
+  spec.rate = o.rate;
+  spec.sigma_q = 1e-3;
+  spec.velocities = false;
+  spec.seed = 4;
+  // The truth near the model (the prediction is made at the model's values).
+  ad::Model truth = nominal;
+  truth.links[1].density *= 1.02;
+  const ai::Log log = armopt::test::makeLog(truth, ad::Input::zeroOrderHold(r.t, r.u), spec, ai::restState(nominal));
+  const ai::FitResult fit = ai::identify(nominal, log, ai::FitSpec::all(3));
+  for (int j = 0; j < 4; ++j) {
+    EXPECT_LT(fit.std[j], 1.5 * r.predicted_std[j]) << r.parameters[j];
+    EXPECT_GT(fit.std[j], r.predicted_std[j] / 1.5) << r.parameters[j];
+  }
+}
+
+TEST(Excite, RefusesBadOptions) {
+  ai::ExcitationOptions o = smallDesign();
+  o.bounds_u.resize(2, 2);
+  EXPECT_THROW(ai::designExcitation(ad::defaultArm(), o), std::invalid_argument);
+  o = smallDesign();
+  o.bounds_qd(1, 1) = -7.0;
+  EXPECT_THROW(ai::designExcitation(ad::defaultArm(), o), std::invalid_argument);
+  o = smallDesign();
+  o.harmonics = 0;
+  EXPECT_THROW(ai::designExcitation(ad::defaultArm(), o), std::invalid_argument);
+}
