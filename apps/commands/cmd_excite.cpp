@@ -1,6 +1,6 @@
 // `armopt excite --model M --duration T --rate HZ [--bounds-u ..] [--bounds-qd ..] [--x0 ..]
 //  [--fit NAMES] [--sigma-q s] [--sigma-qd s] [--harmonics L] [--starts K] [--evaluations N]
-//  [--seed N] [--baseline-out B.csv] --out U.csv [--json]`
+//  [--max-seconds S] [--criterion d|a] [--seed N] [--baseline-out B.csv] --out U.csv [--json]`
 //
 // Designs the torques of the next identification experiment (identification/excite.hpp): a
 // Fourier series per joint within the torque and velocity limits that minimises the predicted
@@ -37,8 +37,10 @@ struct ExciteCliOptions {
   double sigma_q = 1e-3;
   double sigma_qd = 0.0;
   int harmonics = 3;
-  int starts = 3;
-  int evaluations = 100;
+  int starts = ai::ExcitationOptions{}.starts;
+  int evaluations = ai::ExcitationOptions{}.max_evaluations;
+  double max_seconds = ai::ExcitationOptions{}.max_seconds;
+  std::string criterion = "d";
   std::uint64_t seed = 0;
   std::string out;
   std::string baseline_out;
@@ -103,6 +105,13 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
   if (o.harmonics < 1 || o.harmonics > 50) throw std::invalid_argument("--harmonics: must be in 1..50");
   if (o.starts < 1) throw std::invalid_argument("--starts: must be >= 1");
   if (o.evaluations < 1) throw std::invalid_argument("--evaluations: must be >= 1");
+  if (!(o.max_seconds >= 0.0)) throw std::invalid_argument("--max-seconds: must be >= 0 (0: no time limit)");
+  ai::ExcitationCriterion criterion{};
+  try {
+    criterion = ai::excitationCriterionFromString(o.criterion);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--criterion: ") + e.what());
+  }
   armopt::app::requireOutputPath(o.out, "--out");
   if (!o.baseline_out.empty()) armopt::app::requireOutputPath(o.baseline_out, "--baseline-out");
 
@@ -125,6 +134,8 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
   e.harmonics = o.harmonics;
   e.starts = o.starts;
   e.max_evaluations = o.evaluations;
+  e.max_seconds = o.max_seconds;
+  e.criterion = criterion;
   e.seed = o.seed;
 
   const ai::ExcitationResult r = ai::designExcitation(model, e);
@@ -148,6 +159,7 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
                      {"model_values", vec(r.model_value)},
                      {"predicted_std", vec(r.predicted_std)},
                      {"baseline_std", vec(r.baseline_std)},
+                     {"criterion", o.criterion},
                      {"log_det", r.log_det},
                      {"baseline_log_det", r.baseline_log_det},
                      {"baseline_scale", r.baseline_scale},
@@ -228,6 +240,15 @@ std::function<int()> setupExcite(CLI::App& parent, armopt::app::GlobalOptions& g
   sub->add_option("--evaluations", o->evaluations, "criterion evaluations per start")
       ->capture_default_str()
       ->type_name("N");
+  sub->add_option("--max-seconds", o->max_seconds,
+                  "time budget of the whole design (s), shared by the starts still to run; 0: none")
+      ->capture_default_str()
+      ->type_name("S");
+  sub->add_option("--criterion", o->criterion,
+                  "d: minimise the log det of the relative covariance; a: its trace (the sum of the relative "
+                  "variances, which the worst-determined parameter dominates)")
+      ->capture_default_str()
+      ->type_name("d|a");
   sub->add_option("--seed", o->seed, "seed of the random starts")->capture_default_str()->type_name("N");
   sub->add_option("--out", o->out, "the designed inputs (CSV: t, u1..un), written whole or not at all")
       ->required()

@@ -1,9 +1,11 @@
 // armopt optimize --problem P.json --out traj.csv [--summary S.json] [--starts K] [--guess G.csv]
-//                 [--ipopt KEY=VALUE]... [--verbose] [--json]
+//                 [--no-duals] [--ipopt KEY=VALUE]... [--verbose] [--json]
 //
 // Solves the trajectory optimization problem of a problem file (design.md, "Problem file") and
-// writes the trajectory CSV and, when asked, the summary JSON. Prints status, cost, iterations,
-// local error and time (or, with --json, the summary on stdout).
+// writes the trajectory CSV, beside it the multipliers (traj.duals.json, unless --no-duals; Ipopt
+// only) so that a warm start from traj.csv stays at its optimum, and, when asked, the summary
+// JSON. Prints status, cost, iterations, local error and time (or, with --json, the summary on
+// stdout).
 //
 // Exit codes: 0 solved; 3 the solver did not succeed (infeasible, iteration limit, ...): the last
 // iterate and the summary (success: false) are still written, whole, for inspection, and stderr
@@ -12,6 +14,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +32,7 @@ struct OptimizeArgs {
   int starts = 1;
   unsigned seed = 0;
   bool verbose = false;
+  bool no_duals = false;
   std::vector<std::string> ipopt;
 };
 
@@ -57,9 +61,15 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
   }
   const ArmProblem problem = loadProblem(a.problem);
   armopt::optimal_control::Trajectory guess;
+  std::optional<SavedDuals> guess_duals;
   if (!a.guess.empty()) {
     guess = readTrajectory(a.guess, problem.joints());
     o.guess = &guess;
+    const std::string dp = dualsPathFor(a.guess);
+    if (std::filesystem::exists(dp)) {
+      guess_duals = readDuals(dp);
+      o.guess_duals = &*guess_duals;
+    }
   }
   if (a.verbose) o.progress = [](const std::string& line) { std::cerr << "armopt optimize: " << line << std::endl; };
 
@@ -67,8 +77,11 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
   const auto& r = rep.result;
   const nlohmann::json summary = summaryJson(problem, rep);
 
-  // The files are written whole (temporary name, then rename) even for a failed solve.
+  // The files are written whole (temporary name, then rename) even for a failed solve (the
+  // duals file then says success: false, and is not used for a warm start).
   writeTrajectory(a.out, r.trajectory, problem.joints());
+  const bool duals = !a.no_duals && r.lambda.size() == r.constraints && r.constraints > 0;
+  if (duals) writeDuals(dualsPathFor(a.out), rep.method, rep.mesh, r);
   if (!a.summary.empty()) armopt::dynamics::writeFileAtomically(a.summary, summary.dump(2) + "\n");
 
   if (global.json) {
@@ -83,7 +96,10 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
               << "local error: " << format("%.3g", rep.local_error) << "\n"
               << "resimulation error: " << format("%.3g", rep.resimulation_error) << "\n"
               << "max defect: " << format("%.3g", r.max_defect) << "\n"
-              << "solve time: " << format("%.3f", rep.solve_seconds) << " s\n";
+              << "solve time: " << format("%.3f", rep.solve_seconds) << " s (functions "
+              << format("%.3f", rep.function_seconds) << " s, solver " << format("%.3f", rep.solver_seconds)
+              << " s)\n";
+    if (!rep.warm_start_note.empty()) std::cout << "warm start: " << rep.warm_start_note << "\n";
     if (a.starts > 1) std::cout << "best start: " << rep.start << " (" << rep.start_description << ")\n";
     std::cout.flush();
   }
@@ -109,8 +125,11 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
   auto* sub = parent.add_subcommand(
       "optimize",
       "Optimal trajectory of the arm by direct collocation (Ipopt or NLopt).\n"
-      "Writes the trajectory CSV (t, q.., qd.., u.., node; node 1 = Hermite-Simpson midpoint) and the summary "
-      "JSON; prints status, cost, iterations, local error and time.\n"
+      "Writes the trajectory CSV (t, q.., qd.., u.., node; node 1 = Hermite-Simpson midpoint), beside it the "
+      "multipliers (OUT.duals.json, Ipopt; --no-duals to skip) and the summary JSON; prints status, cost, "
+      "iterations, local error and time.\n"
+      "Warm start: initial_guess {\"file\": \"traj.csv\"} or --guess traj.csv; with traj.duals.json beside it "
+      "and the same method and mesh, primal-dual (stays at that optimum in a few iterations), else primal only.\n"
       "local error: the largest over intervals of the max-norm gap between a knot and the true dynamics "
       "integrated (Dopri5, rtol 1e-10) from the previous knot under the scheme's control interpolant. A warning "
       "goes to stderr when it exceeds transcription.tolerance, or 1e-3 when the problem gives none; with "
@@ -128,9 +147,13 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
       ->check(CLI::Range(1, 1000));
   sub->add_option("--seed", args->seed, "seed of the perturbed starts (default 0)");
   sub->add_option("--guess", args->guess,
-                  "trajectory CSV (t, q.., qd.., u..) to start from, replacing the problem's initial_guess");
+                  "trajectory CSV (t, q.., qd.., u..) to start from, replacing the problem's initial_guess (its "
+                  ".duals.json beside it is used when it fits)");
   sub->add_option("--ipopt", args->ipopt,
                   "extra Ipopt option KEY=VALUE (repeatable), e.g. --ipopt mu_strategy=adaptive");
+  sub->add_flag("--no-duals", args->no_duals,
+                "do not write the multipliers beside the trajectory (OUT with .csv replaced by .duals.json, "
+                "written by default with Ipopt; a warm start from OUT uses them when they fit its mesh)");
   sub->add_flag("--verbose", args->verbose, "one line per solve (starts, refinements) on stderr");
   addJsonFlag(*sub, global);
   return [args, &global] { return run(*args, global); };

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -846,6 +848,107 @@ oc::Trajectory readTrajectory(const std::string& path, int n) {
   return tr;
 }
 
+// ================================ saved multipliers ================================
+
+std::string dualsPathFor(const std::string& trajectory_path) {
+  std::filesystem::path p(trajectory_path);
+  if (p.extension() == ".csv") p.replace_extension();
+  return p.string() + ".duals.json";
+}
+
+void writeDuals(const std::string& path, const std::string& method, const std::vector<double>& mesh,
+                const oc::Result& r) {
+  using json = nlohmann::json;
+  const Eigen::Index n = r.z.size();
+  if (r.lambda.size() != r.constraints || r.z_lower.size() != n || r.z_upper.size() != n)
+    throw std::invalid_argument("writeDuals: the result has no multipliers (only Ipopt gives them)");
+  auto vec = [](const Eigen::VectorXd& v) {
+    json a = json::array();
+    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
+    return a;
+  };
+  json j;
+  j["format"] = "armopt duals 1";
+  j["method"] = method;
+  j["intervals"] = mesh.size();
+  j["mesh"] = mesh;
+  j["duration"] = r.duration;
+  j["variables"] = r.variables;
+  j["constraints"] = r.constraints;
+  j["success"] = r.success;
+  j["status"] = r.status;
+  j["barrier"] = std::isfinite(r.barrier) ? json(r.barrier) : json(nullptr);
+  j["z"] = vec(r.z);
+  j["lambda"] = vec(r.lambda);
+  j["z_lower"] = vec(r.z_lower);
+  j["z_upper"] = vec(r.z_upper);
+  // nlohmann writes the shortest representation that reads back to the same double.
+  dynamics::writeFileAtomically(path, j.dump() + "\n");
+}
+
+SavedDuals readDuals(const std::string& path) {
+  using json = nlohmann::json;
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument("cannot open duals file " + path);
+  const std::string hint = " (delete it to warm start from the trajectory's primal values only)";
+  json j;
+  try {
+    j = json::parse(in);
+  } catch (const json::parse_error& e) {
+    throw std::invalid_argument(path + ": not valid JSON: " + e.what() + hint);
+  }
+  auto fail = [&](const std::string& key, const std::string& what) {
+    throw std::invalid_argument(path + ": " + key + ": " + what + hint);
+  };
+  if (!j.is_object()) fail("(top level)", "expected an object");
+  auto need = [&](const char* key) -> const json& {
+    if (!j.contains(key)) fail(key, "missing");
+    return j[key];
+  };
+  auto vector = [&](const char* key, Eigen::Index size) {
+    const json& a = need(key);
+    if (!a.is_array() || static_cast<Eigen::Index>(a.size()) != size)
+      fail(key, "expected a list of " + std::to_string(size) + " numbers");
+    Eigen::VectorXd v(size);
+    for (Eigen::Index i = 0; i < size; ++i) {
+      const json& e = a[static_cast<std::size_t>(i)];
+      if (!e.is_number() || !std::isfinite(e.get<double>())) fail(key, "entry " + std::to_string(i) + " is not a finite number");
+      v(i) = e.get<double>();
+    }
+    return v;
+  };
+  auto integer = [&](const char* key) {
+    const json& e = need(key);
+    if (!e.is_number_integer() || e.get<long>() < 0) fail(key, "expected a non-negative integer");
+    return static_cast<int>(e.get<long>());
+  };
+  if (need("format") != "armopt duals 1") fail("format", "expected \"armopt duals 1\"");
+  SavedDuals s;
+  s.source = path;
+  if (!need("method").is_string()) fail("method", "expected a string");
+  s.method = j["method"].get<std::string>();
+  s.variables = integer("variables");
+  s.constraints = integer("constraints");
+  if (!need("success").is_boolean()) fail("success", "expected true or false");
+  s.success = j["success"].get<bool>();
+  const json& mesh = need("mesh");
+  if (!mesh.is_array() || mesh.empty()) fail("mesh", "expected a non-empty list of interval fractions");
+  for (const json& e : mesh) {
+    if (!e.is_number() || !(e.get<double>() > 0.0)) fail("mesh", "interval fractions must be positive numbers");
+    s.mesh.push_back(e.get<double>());
+  }
+  s.z = vector("z", s.variables);
+  s.duals.lambda = vector("lambda", s.constraints);
+  s.duals.z_lower = vector("z_lower", s.variables);
+  s.duals.z_upper = vector("z_upper", s.variables);
+  if ((s.duals.z_lower.array() < 0.0).any() || (s.duals.z_upper.array() < 0.0).any())
+    fail("z_lower", "bound multipliers must be >= 0");
+  const json& mu = need("barrier");
+  if (mu.is_number()) s.duals.barrier = mu.get<double>();
+  else if (!mu.is_null()) fail("barrier", "expected a number or null");
+  return s;
+}
+
 // ================================ the driver ================================
 
 // Cold-start settings: Ipopt's defaults (monotone barrier, mu_init 0.1) with optimal_control's
@@ -860,16 +963,34 @@ oc::Trajectory readTrajectory(const std::string& path, int n) {
 // - MUMPS pivot order, scaling and pivot tolerance: no difference beyond the timing noise.
 // Profile of SU-1 (print_timing_statistics): Ipopt's own work 0.96 s (mostly MUMPS), Hessian
 // 0.65 s, constraint Jacobian 0.22 s, constraints 0.03 s.
-oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, bool warm, const OptimizeOptions& options) {
+oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, WarmStart warm, const OptimizeOptions& options) {
   oc::IpoptOptions o;
   o.tol = problem.solver.tol.value_or(1e-8);
   o.max_iter = problem.solver.max_iter.value_or(3000);
   o.hessian = problem.solver.hessian;
   o.print_level = options.print_level;
   o.scaling = "defects";
-  if (warm) {
+  // MUMPS's own row/column scaling (Ipopt's mumps_scaling 77, automatic) is recomputed at every
+  // factorization and buys nothing here: the NLP is already scaled (defects per unit time). Off:
+  // the same iterates and costs (SU-1, MT-1, light-base, heavy-tip and trapezoidal variants:
+  // equal iteration counts to +-2), and CPU time of MT-1 HS50 0.24 -> 0.17 s, SU-1 -7 %.
+  o.integer_options["mumps_scaling"] = 0;
+  if (warm == WarmStart::on_mesh) {
+    // A point of this NLP without its multipliers (a file on the same mesh, e.g. written with
+    // --no-duals or by NLopt): treated as its optimum. The closest primal-only equivalent of
+    // Ipopt's warm_start_init_point (which needs multipliers): least-squares constraint
+    // multipliers (Ipopt's default), bound multipliers mu / slack (mu-based) at a barrier of
+    // the size a tol = 1e-8 solve ends with, and bound pushes that leave active bounds active.
+    // From SU-1's and MT-1's own optima: 5 and 4 iterations (12 and 11 with the interpolated
+    // preset below), same cost to 1e-12; but from another mesh's optimum this preset is worse
+    // (SU-1 N = 100 from N = 50: 268 iterations instead of 113), hence the distinction.
+    o.numeric_options["mu_init"] = 1e-8;
+    o.string_options["bound_mult_init_method"] = "mu-based";
+    o.numeric_options["bound_push"] = 1e-9;
+    o.numeric_options["bound_frac"] = 1e-9;
+  } else if (warm == WarmStart::interpolated) {
     // A refinement pass starts from the previous optimum interpolated onto the finer mesh
-    // (primal only: solve_ipopt takes no multipliers). Ipopt's cold defaults (mu_init 0.1,
+    // (primal only: the coarser mesh's multipliers do not fit). Ipopt's cold defaults (mu_init 0.1,
     // bound_push 0.01) would first push that point away from its active bounds; a barrier of
     // 1e-3 and bound push of 1e-6 keep it. Measured on SU-1 refined from 25 intervals to 1e-4:
     // 140 iterations for the first pass instead of 215 (mu_init 1e-5, the iterate is not yet
@@ -919,8 +1040,10 @@ struct Context {
   }
 };
 
-oc::Result solve(const Context& c, const oc::Transcription& tr, const Eigen::VectorXd& z0, bool warm,
-                 const OptimizeOptions& options) {
+// duals: a primal-dual warm start (Ipopt's warm_start_init_point; solve_ipopt then sets the
+// barrier and bound pushes itself, so the primal-only warm preset is not applied on top).
+oc::Result solve(const Context& c, const oc::Transcription& tr, const Eigen::VectorXd& z0, WarmStart warm,
+                 const OptimizeOptions& options, const oc::Duals* duals = nullptr) {
   const SolverSettings& s = c.problem.solver;
   if (s.name == "nlopt") {
     oc::NloptOptions o;
@@ -929,7 +1052,30 @@ oc::Result solve(const Context& c, const oc::Transcription& tr, const Eigen::Vec
     if (s.max_iter) o.max_eval = *s.max_iter;
     return oc::solve_nlopt(tr, z0, o);
   }
+  if (duals) return oc::solve_ipopt(tr, z0, *duals, ipoptOptionsFor(c.problem, WarmStart::cold, options));
   return oc::solve_ipopt(tr, z0, ipoptOptionsFor(c.problem, warm, options));
+}
+
+// Why saved multipliers cannot start tr at z0 (the guess on tr's mesh); empty when they can.
+std::string duals_mismatch(const SavedDuals& s, const ArmProblem& p, const oc::Transcription& tr,
+                           const Eigen::VectorXd& z0) {
+  if (p.solver.name != "ipopt") return "solver " + p.solver.name + " takes no multipliers";
+  if (!s.success) return "the saved solve did not succeed";
+  if (s.method != tr.name()) return "saved for " + s.method + ", this is " + tr.name();
+  if (static_cast<int>(s.mesh.size()) != tr.intervals())
+    return "saved on " + std::to_string(s.mesh.size()) + " intervals, this mesh has " + std::to_string(tr.intervals());
+  for (std::size_t k = 0; k < s.mesh.size(); ++k)
+    if (std::abs(s.mesh[k] - tr.mesh().fractions[k]) > 1e-12) return "saved on another mesh of as many intervals";
+  if (s.variables != tr.num_variables() || s.constraints != tr.num_constraints())
+    return "saved for " + std::to_string(s.variables) + " variables and " + std::to_string(s.constraints) +
+           " constraints, this NLP has " + std::to_string(tr.num_variables()) + " and " +
+           std::to_string(tr.num_constraints());
+  // The CSV's values (clamped to the bounds, which Ipopt may overstep by its bound relaxation
+  // of 1e-8 relative) must be the saved point: otherwise the sidecar is another solve's.
+  const double scale = 1.0 + s.z.cwiseAbs().maxCoeff();
+  if ((z0 - s.z).cwiseAbs().maxCoeff() > 1e-6 * scale)
+    return "the trajectory's values differ from the saved point (the duals file belongs to another solve)";
+  return {};
 }
 
 // A guess trajectory sampled at K points over [0, T] with q(s) = q0 + dq shape(s) per joint,
@@ -964,8 +1110,24 @@ oc::Trajectory shaped_guess(const oc::Problem& p, int n, double T, const std::fu
 struct Start {
   std::string description;
   Eigen::VectorXd z0;
-  bool warm = false;  // a given trajectory (likely an earlier optimum): warm-start settings
+  WarmStart warm = WarmStart::cold;  // a given trajectory (likely an earlier optimum): warm settings
+  const oc::Duals* duals = nullptr;  // its multipliers, when they fit: primal-dual warm start
 };
+
+// A given trajectory whose samples are exactly this transcription's nodes (times and knot /
+// midpoint marks) is a point of this NLP; otherwise it is interpolated.
+WarmStart warm_kind(const oc::Transcription& tr, const oc::Trajectory& g) {
+  if (g.t.size() != tr.nodes()) return WarmStart::interpolated;
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(tr.num_variables());
+  if (tr.free_time()) w(tr.time_index()) = g.t(g.t.size() - 1);
+  const Eigen::VectorXd t = tr.node_times(w);
+  for (int j = 0; j < tr.nodes(); ++j) {
+    if (std::abs(t(j) - g.t(j)) > 1e-12 * (1.0 + std::abs(t(j)))) return WarmStart::interpolated;
+    const int mark = j % tr.nodes_per_interval() == 0 ? 0 : 1;
+    if (!g.node.empty() && g.node[static_cast<std::size_t>(j)] != mark) return WarmStart::interpolated;
+  }
+  return WarmStart::on_mesh;
+}
 
 std::vector<Start> make_starts(const Context& c, const oc::Transcription& tr, const OptimizeOptions& options,
                                const oc::Trajectory* file_guess) {
@@ -974,9 +1136,9 @@ std::vector<Start> make_starts(const Context& c, const oc::Transcription& tr, co
   const int n = ap.joints();
   std::vector<Start> starts;
   if (options.guess) {
-    starts.push_back({"given trajectory", tr.initial_guess(*options.guess), true});
+    starts.push_back({"given trajectory", tr.initial_guess(*options.guess), warm_kind(tr, *options.guess)});
   } else if (file_guess) {
-    starts.push_back({"file " + ap.initial_guess.file, tr.initial_guess(*file_guess), true});
+    starts.push_back({"file " + ap.initial_guess.file, tr.initial_guess(*file_guess), warm_kind(tr, *file_guess)});
   } else {
     starts.push_back({"linear", tr.initial_guess()});
   }
@@ -1008,7 +1170,7 @@ std::vector<Start> make_starts(const Context& c, const oc::Transcription& tr, co
       g = shaped_guess(p, n, T, [](double s) { return s; }, [](double) { return 1.0; }, extra);
       what = "perturbed linear (seed " + std::to_string(options.seed) + ", draw " + std::to_string(k - 2) + ")";
     }
-    starts.push_back({what, tr.initial_guess(g), false});
+    starts.push_back({what, tr.initial_guess(g), WarmStart::cold});
   }
   return starts;
 }
@@ -1079,8 +1241,14 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
   if (options.starts < 1) throw std::invalid_argument("optimize: starts must be >= 1");
   // File input happens before the clock starts (solve_seconds excludes file I/O).
   std::optional<oc::Trajectory> file_guess;
-  if (!options.guess && !problem.initial_guess.linear())
+  std::optional<SavedDuals> file_duals;
+  if (!options.guess && !problem.initial_guess.linear()) {
     file_guess = readTrajectory(problem.initial_guess.file, problem.joints());
+    const std::string dp = dualsPathFor(problem.initial_guess.file);
+    if (std::filesystem::exists(dp)) file_duals = readDuals(dp);
+  }
+  const SavedDuals* saved = options.guess ? options.guess_duals : (file_duals ? &*file_duals : nullptr);
+  const bool from_file = options.guess != nullptr || file_guess.has_value();
   const auto t_start = Clock::now();
   const Context c(problem);
   auto note = [&](const std::string& s) {
@@ -1093,9 +1261,12 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
   rep.tolerance = problem.transcription.tolerance.value_or(kDefaultLocalErrorTolerance);
 
   auto record = [&](const std::string& phase, const oc::Transcription& tr, const oc::Result& r, double le) {
-    SolveRecord s{phase, tr.intervals(), r.status, r.success, r.cost, r.iterations, r.solve_seconds, le};
+    SolveRecord s{phase, tr.intervals(), r.status, r.success, r.cost, r.iterations, r.solve_seconds,
+                  r.function_seconds, le};
     rep.history.push_back(s);
     rep.iterations += r.iterations;
+    rep.function_seconds += r.function_seconds;
+    rep.solver_seconds += r.solver_seconds;
     char line[256];
     std::snprintf(line, sizeof line, "%s: %d intervals, %s, cost %.10g, %d iterations, %.3f s", phase.c_str(),
                   tr.intervals(), r.status.c_str(), r.cost, r.iterations, r.solve_seconds);
@@ -1108,17 +1279,37 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
   };
 
   // ---- starts on the first mesh ----
-  std::unique_ptr<oc::Transcription> tr = c.transcription(oc::Mesh(problem.transcription.intervals));
-  const std::vector<Start> starts = make_starts(c, *tr, options, file_guess ? &*file_guess : nullptr);
+  // With a tolerance the mesh is the refinement's output: a warm start from a refined solution
+  // starts on its mesh (else the solve would begin again from the coarse uniform one).
+  oc::Mesh first_mesh(problem.transcription.intervals);
+  if (saved && rep.tolerance_given && saved->success && saved->method == problem.transcription.method)
+    first_mesh = oc::Mesh(saved->mesh);
+  std::unique_ptr<oc::Transcription> tr = c.transcription(first_mesh);
+  std::vector<Start> starts = make_starts(c, *tr, options, file_guess ? &*file_guess : nullptr);
+  std::optional<Eigen::VectorXd> saved_z;
+  if (from_file) {
+    if (!saved) {
+      rep.warm_start_note = "no saved multipliers: primal warm start";
+    } else if (const std::string why = duals_mismatch(*saved, problem, *tr, starts[0].z0); !why.empty()) {
+      rep.warm_start_note = saved->source + " not used (" + why + "): primal warm start";
+    } else {
+      starts[0].z0 = saved->z;  // the exact point the multipliers belong to
+      starts[0].duals = &saved->duals;
+      starts[0].description += " with multipliers";
+      rep.dual_warm_start = true;
+      rep.warm_start_note = "primal-dual warm start from " + saved->source;
+    }
+    note(rep.warm_start_note);
+  }
   oc::Result best;
   bool have_best = false;
   std::size_t best_record = 0;
   for (std::size_t s = 0; s < starts.size(); ++s) {
     const std::string phase = "start " + std::to_string(s) + " (" + starts[s].description + ")";
-    oc::Result r = solve(c, *tr, starts[s].z0, starts[s].warm, options);
-    if (!r.success && starts[s].warm) {
+    oc::Result r = solve(c, *tr, starts[s].z0, starts[s].warm, options, starts[s].duals);
+    if (!r.success && (starts[s].warm != WarmStart::cold || starts[s].duals)) {
       record(phase + ", warm settings", *tr, r, kNaN);
-      r = solve(c, *tr, starts[s].z0, false, options);
+      r = solve(c, *tr, starts[s].z0, WarmStart::cold, options);
     }
     record(phase, *tr, r, kNaN);
     if (!have_best || better(r, best)) {
@@ -1144,11 +1335,11 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
       }
       std::unique_ptr<oc::Transcription> finer = c.transcription(oc::Mesh(next));
       const Eigen::VectorXd z0 = interpolate_solution(*tr, best.z, *finer);
-      oc::Result r = solve(c, *finer, z0, true, options);
+      oc::Result r = solve(c, *finer, z0, WarmStart::interpolated, options);
       if (!r.success) {
         // A warm start can stall; try once from the interpolated point with the cold settings.
         record("refinement " + std::to_string(pass) + " (warm)", *finer, r, kNaN);
-        r = solve(c, *finer, z0, false, options);
+        r = solve(c, *finer, z0, WarmStart::cold, options);
       }
       const LocalError le_next = r.success ? localError(*finer, r.z) : LocalError{kNaN, {}};
       record("refinement " + std::to_string(pass), *finer, r, le_next.max);
@@ -1222,6 +1413,8 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   j["intervals"] = rep.intervals;
   j["iterations"] = rep.iterations;
   j["solve_seconds"] = rep.solve_seconds;
+  j["function_seconds"] = rep.function_seconds;
+  j["solver_seconds"] = rep.solver_seconds;
   j["max_defect"] = num(r.max_defect);
   j["local_error"] = num(rep.local_error);
   j["resimulation_error"] = num(rep.resimulation_error);
@@ -1244,6 +1437,8 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
     j["mesh"] = mesh;  // interval lengths as fractions of T
   }
   j["start"] = {{"index", rep.start}, {"description", rep.start_description}};
+  if (!rep.warm_start_note.empty())
+    j["warm_start"] = {{"duals", rep.dual_warm_start}, {"note", rep.warm_start_note}};
   j["starts"] = static_cast<int>(std::count_if(rep.history.begin(), rep.history.end(), [](const SolveRecord& s) {
     return s.phase.rfind("start", 0) == 0;
   }));
@@ -1251,7 +1446,7 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   for (const SolveRecord& s : rep.history)
     h.push_back({{"phase", s.phase}, {"intervals", s.intervals}, {"status", s.status}, {"success", s.success},
                  {"cost", num(s.cost)}, {"iterations", s.iterations}, {"seconds", s.seconds},
-                 {"local_error", num(s.local_error)}});
+                 {"function_seconds", s.function_seconds}, {"local_error", num(s.local_error)}});
   j["history"] = h;
   j["peak_u"] = vec(rep.peak_u);
   j["peak_joint_force"] = vec(rep.peak_joint_force);

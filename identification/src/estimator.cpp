@@ -176,10 +176,15 @@ Identifiability checkIdentifiability(const std::vector<std::string>& names, cons
       const double lambda = es.eigenvalues()[i];
       if (!(lambda < options.eigenvalue_threshold)) break;
       const Eigen::VectorXd v = es.eigenvectors().col(i);
+      // The same direction in relative changes of the parameters (d undoes the normalisation): a
+      // parameter the log determines poorly has a small share of v but moves as much as the others
+      // along it (e.g. every density and k scaled together under zero torque), so it is named too.
+      Eigen::VectorXd w = d.cwiseProduct(v);
+      w /= w.cwiseAbs().maxCoeff();
       std::vector<int> group;
       std::vector<std::string> group_names;
       for (int a = 0; a < m; ++a)
-        if (std::abs(v[a]) >= 0.25) {
+        if (std::abs(v[a]) >= 0.25 || std::abs(w[a]) >= 0.25) {
           group.push_back(sub[a]);
           group_names.push_back(names[sub[a]]);
         }
@@ -290,17 +295,32 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
   };
 
   // ---- 2. multiple shooting ----
-  int S = options.segment_duration > 0.0 ? static_cast<int>(std::lround(log.duration() / options.segment_duration)) : 1;
-  S = std::clamp(S, 1, std::max(1, (N - 1) / 2));
-  std::vector<int> bounds(static_cast<std::size_t>(S + 1));
-  for (int j = 0; j <= S; ++j) bounds[j] = static_cast<int>(std::lround(static_cast<double>(j) * (N - 1) / S));
-  std::vector<Eigen::VectorXd> states(static_cast<std::size_t>(S), Eigen::VectorXd(nx));
-  for (int j = 0; j < S; ++j) {
-    states[j].head(n) = sm.q.row(bounds[j]).transpose();
-    states[j].tail(n) = sm.qd.row(bounds[j]).transpose();
-  }
-  res.segments = S;
-  if (S >= 2) {
+  // A fit stuck far from the optimum leaves residuals well above what the model-free smoothing of
+  // stage 1 leaves (local polynomials follow any smooth motion to about the noise): then the
+  // segments are too long for this log (fast or chaotic motion, where errors of the start grow
+  // within a segment beyond the basin of the fit) and the stage is redone, from the equation-error
+  // start, with segments half as long, down to `min_segment_samples` samples.
+  const double ms_substep = std::max(options.max_substep, options.multiple_shooting_substep);
+  const Eigen::VectorXd theta_start = theta;
+  std::vector<int> bounds;
+  std::vector<Eigen::VectorXd> states;
+  int S = 1;
+  bool ms_ok = false;  // the multiple-shooting optimum, for when single shooting cannot reach it
+  Eigen::VectorXd theta_ms;
+  Residuals ms_residuals;
+  for (double segment = options.segment_duration;; segment *= 0.5) {
+    S = segment > 0.0 ? static_cast<int>(std::lround(log.duration() / segment)) : 1;
+    S = std::clamp(S, 1, std::max(1, (N - 1) / std::max(2, options.min_segment_samples)));
+    bounds.assign(static_cast<std::size_t>(S + 1), 0);
+    for (int j = 0; j <= S; ++j) bounds[j] = static_cast<int>(std::lround(static_cast<double>(j) * (N - 1) / S));
+    states.assign(static_cast<std::size_t>(S), Eigen::VectorXd(nx));
+    for (int j = 0; j < S; ++j) {
+      states[j].head(n) = sm.q.row(bounds[j]).transpose();
+      states[j].tail(n) = sm.qd.row(bounds[j]).transpose();
+    }
+    theta = theta_start;
+    res.segments = S;
+    if (S < 2) break;
     ceres::Problem problem;
     addThetaBlocks(problem, map, theta);
     // Squared loss here even when the robust loss is asked for: far from the optimum nearly every
@@ -310,8 +330,8 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     std::vector<const detail::ShootingCost*> costs;
     for (int j = 0; j < S; ++j) {
       const bool continuity = j + 1 < S;
-      auto* cost = new detail::ShootingCost(map, log, bounds[j], bounds[j + 1], continuity, w,
-                                            std::max(options.max_substep, options.multiple_shooting_substep));
+      auto* cost = new detail::ShootingCost(map, log, bounds[j], bounds[j + 1], continuity, w, ms_substep,
+                                            options.derivatives);
       std::vector<double*> blocks = blocksOf(theta, states[j].data(), map);
       if (continuity) blocks.push_back(states[j + 1].data());
       problem.AddResidualBlock(cost, nullptr, blocks);
@@ -327,14 +347,25 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     o.gradient_tolerance = 1e-10;
     ceres::Solver::Summary summary;
     ceres::Solve(o, &problem, &summary);
-    res.iterations_multiple_shooting = iterationsOf(summary);
+    res.iterations_multiple_shooting += iterationsOf(summary);
     res.jacobian_evaluations += static_cast<int>(costs[0]->simulations(true));  // each segment once per evaluation
-    if (summary.termination_type == ceres::FAILURE)
+    if (summary.termination_type == ceres::FAILURE) {
       res.warnings.push_back("the multiple-shooting stage failed (" + summary.message +
                              "); the single-shooting fit started from the equation-error estimate");
-    else
-      updateSigmas(residualsOf(map, log, theta, bounds, states,
-                               std::max(options.max_substep, options.multiple_shooting_substep)));
+      theta = theta_start;
+      break;
+    }
+    const Residuals r = residualsOf(map, log, theta, bounds, states, ms_substep);
+    const double rms_q = std::sqrt(r.q.squaredNorm() / static_cast<double>(r.q.size()));
+    const bool stuck = rms_q > options.stuck_factor * std::max(sm.sigma_q, kSigmaFloor);
+    const bool shorter = (N - 1) / (2 * S) >= std::max(2, options.min_segment_samples);
+    if (!stuck || !shorter) {
+      updateSigmas(r);
+      ms_ok = true;
+      theta_ms = theta;
+      ms_residuals = r;
+      break;
+    }
   }
 
   // ---- 3. single shooting ----
@@ -351,7 +382,7 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     problem = std::make_unique<ceres::Problem>();
     addThetaBlocks(*problem, map, theta, bounded);
     single = new detail::ShootingCost(map, log, 0, N - 1, false, weightsFor(sigma_q, sigma_qd, robust),
-                                      options.max_substep);
+                                      options.max_substep, options.derivatives);
     problem->AddResidualBlock(single, nullptr, blocksOf(theta, x0.data(), map));
     for (int j = 0; j < nf; ++j)
       if (held[j]) problem->SetParameterBlockConstant(&theta[j]);
@@ -406,9 +437,18 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
   // Which parameters does the log excite? Checked at the start of this stage, from the Jacobian
   // that its first iteration needs anyway (the memo keeps it for Ceres).
   makeSingle(nearBound(map, theta));
+  // How much the simulated angles amplify a change of the initial state over the log (from the
+  // same Jacobian): max_k |dq_k/dx0|_F / |dq_0/dx0|_F. It grows about linearly on a regular
+  // motion (~10-100 over 10 s on the default arm) and exponentially on a chaotic one.
+  double amplification = 0.0;
   {
     const Eigen::MatrixXd J0 = jacobianNow();
     if (J0.size() > 0) {
+      const int rps = has_qd ? nx : n;
+      const double first = J0.block(0, nf, n, nx).norm();
+      for (int k = 0; k < N; ++k)
+        amplification = std::max(amplification, J0.block(static_cast<Eigen::Index>(k) * rps, nf, n, nx).norm());
+      amplification = first > 0.0 ? amplification / first : std::numeric_limits<double>::infinity();
       const Identifiability pre = checkIdentifiability(map.names(), informationOf(J0, 1.0), Eigen::MatrixXd(), options);
       const Eigen::VectorXd nominal = map.nominalTheta();
       bool any = false;
@@ -420,7 +460,15 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
       if (any) makeSingle(nearBound(map, theta));
     }
   }
-  solveSingle(false);
+  // Single shooting over the whole log cannot be trusted when the motion is too sensitive to its
+  // start (chaotic, or fast and barely damped): beyond `max_amplification` the estimator's own
+  // integration error (~1e-9 rad at 2 ms steps) grows past realistic noise levels, the basin of the
+  // fit shrinks below any start, and the fit wanders off (on the chaotic test log, to a bound). The
+  // multiple-shooting estimates are reported instead, without standard errors: its continuity
+  // penalties make its covariance no honest error bar, and the single-shooting one is not
+  // available.
+  const bool single_failed = ms_ok && !(amplification <= options.max_amplification);
+  if (!single_failed) solveSingle(false);
   const std::vector<int> whole{0, N - 1};
   Residuals r = residualsOf(map, log, theta, whole, {x0}, options.max_substep);
   // The solve's last Jacobian, if it was taken at the optimum (the memo of the cost function):
@@ -439,7 +487,7 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     // efficiency.
     // With the robust loss the noise level also sets Huber's threshold, so any change of it moves
     // the optimum: repeat until it settles (to 5 %; at most three more polishes).
-    for (int round = 0; round < 4; ++round) {
+    for (int round = 0; round < 4 && !single_failed; ++round) {
       const double sq = sigma_q, sqd = sigma_qd;
       updateSigmas(r);
       const bool moved =
@@ -451,8 +499,21 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
       keepJ();
     }
   }
-  res.termination = summary.message;
-  res.converged = summary.termination_type == ceres::CONVERGENCE;
+  if (single_failed) {
+    theta = theta_ms;
+    x0 = states[0];
+    r = ms_residuals;
+    makeSingle(nearBound(map, theta));
+    res.warnings.push_back(
+        "the log's motion is too sensitive to its initial state for one simulation of the whole " +
+        fmt(log.duration(), "%.3g") + " s (a change of the initial state grows " + fmt(amplification, "%.2g") +
+        "-fold: chaotic, or fast and barely damped), so the single-shooting fit was skipped: the estimates are "
+        "those of multiple shooting over " + std::to_string(S) + " segments and have no standard errors; fit "
+        "shorter pieces of the log (a few seconds each) for them");
+    summary = ceres::Solver::Summary();
+  }
+  res.termination = single_failed ? std::string("multiple shooting only") : summary.message;
+  res.converged = !single_failed && summary.termination_type == ceres::CONVERGENCE;
   res.iterations = res.iterations_multiple_shooting + res.iterations_single_shooting;
   res.sigma_q = sigma_q;
   res.sigma_qd = sigma_qd;
@@ -477,9 +538,11 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     if (has_qd) chi += r.qd.squaredNorm() / (sigma_qd * sigma_qd);
     res.residual_variance = chi / (m - p);
   }
+  if (single_failed) J = Eigen::MatrixXd();  // no information to trust (see above)
   Eigen::MatrixXd F = J.size() > 0 ? informationOf(J, s2) : Eigen::MatrixXd::Zero(nf, nf);
-  Identifiability first = checkIdentifiability(map.names(), F, Eigen::MatrixXd(), options);
-  {
+  Identifiability first = single_failed ? Identifiability{std::vector<bool>(static_cast<std::size_t>(nf), true), {}, 0.0}
+                                        : checkIdentifiability(map.names(), F, Eigen::MatrixXd(), options);
+  if (!single_failed) {
     // A parameter found unexcited only now (rare: the start check passed it) is held too, and
     // the fit redone once without it.
     bool newly = false;
@@ -520,7 +583,7 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     co.num_threads = std::max(1, options.threads);
     ceres::Covariance covariance(co);
     std::vector<const double*> cblocks(blocks.begin(), blocks.end());
-    if (covariance.Compute(cblocks, problem.get())) {
+    if (!single_failed && covariance.Compute(cblocks, problem.get())) {
       Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(nf + nx, nf + nx);
       if (covariance.GetCovarianceMatrix(cblocks, C.data())) {
         Eigen::VectorXd d = Eigen::VectorXd::Ones(nf + nx);
@@ -537,7 +600,40 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     for (int j = 0; j < nf; ++j)
       if (!res.excited[j]) problem->SetParameterBlockVariable(&theta[j]);
   }
-  if (!covariance_ok)
+  if (!covariance_ok && !single_failed && J.rows() > 0) {
+    // Ceres refuses a Jacobian whose reciprocal condition number (of J^T J) is below 1e-14, which
+    // columns of very different scale reach without any identifiability problem: e.g. a log with
+    // exact (noise-free) velocities next to noisy angles weights one channel 1e6x the other. The
+    // same covariance, (J^T J)^-1 at the optimum, is then taken here with the columns of J
+    // scaled to unit norm first (Jacobi scaling, which removes that imbalance), by SVD, with
+    // the same test on the scaled singular values.
+    std::vector<int> cols;
+    for (int j = 0; j < nf; ++j)
+      if (res.excited[j]) cols.push_back(j);
+    for (int i = 0; i < nx; ++i) cols.push_back(nf + i);
+    const int c = static_cast<int>(cols.size());
+    Eigen::MatrixXd Js(J.rows(), c);
+    Eigen::VectorXd norms(c);
+    for (int k = 0; k < c; ++k) {
+      Js.col(k) = J.col(cols[k]);
+      norms[k] = Js.col(k).norm();
+      if (norms[k] > 0.0) Js.col(k) /= norms[k];
+    }
+    if ((norms.array() > 0.0).all() && Js.allFinite()) {
+      const Eigen::BDCSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeThinV);
+      const Eigen::VectorXd& sv = svd.singularValues();
+      if (sv.minCoeff() > 1e-7 * sv.maxCoeff()) {
+        const Eigen::MatrixXd W = norms.cwiseInverse().asDiagonal() * svd.matrixV() * sv.cwiseInverse().asDiagonal();
+        const Eigen::MatrixXd Cs = W * W.transpose();
+        Eigen::VectorXd d = Eigen::VectorXd::Ones(nf + nx);
+        d.head(nf) = map.scale();
+        for (int a = 0; a < c; ++a)
+          for (int b = 0; b < c; ++b) res.joint_covariance(cols[a], cols[b]) = s2 * d[cols[a]] * Cs(a, b) * d[cols[b]];
+        covariance_ok = true;
+      }
+    }
+  }
+  if (!covariance_ok && !single_failed)
     res.warnings.push_back("the covariance could not be computed (the information matrix is singular to working "
                            "precision): no standard errors are given");
   res.covariance = res.joint_covariance.topLeftCorner(nf, nf);
@@ -547,7 +643,8 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     for (int b = 0; b < nf; ++b)
       if (covariance_ok && res.excited[a] && res.excited[b])
         res.correlation(a, b) = a == b ? 1.0 : res.covariance(a, b) / (res.std[a] * res.std[b]);
-  const Identifiability second = checkIdentifiability(map.names(), F, res.correlation, options);
+  const Identifiability second = single_failed ? Identifiability{}
+                                              : checkIdentifiability(map.names(), F, res.correlation, options);
   res.min_normalized_eigenvalue = second.min_normalized_eigenvalue;
   res.warnings.insert(res.warnings.end(), second.warnings.begin(), second.warnings.end());
 
@@ -557,8 +654,24 @@ FitResult identify(const dynamics::Model& model, const Log& log, const FitSpec& 
     if (theta[j] <= lb[j] * (1.0 + 1e-9) + 1e-15)
       res.warnings.push_back(map.names()[j] + " ended at its lower bound (" + fmt(map.physical(lb)[j], "%.6g") +
                              "): the log asks for a non-physical value; its standard error is not meaningful");
-  if (!res.converged)
+  if (!res.converged && !single_failed)
     res.warnings.push_back("the fit did not converge (" + summary.message + "): the estimates are not final");
+  {
+    // An estimated noise level at the scale of the estimator's own integration error (RK4 at 2 ms:
+    // ~1e-8 rad over 10 s on the default arm) means the channel is noise-free (a simulated log):
+    // the fit then explains it to that error, and the standard errors treat that error, which is
+    // not random, as noise.
+    constexpr double kNoiseFree = 1e-7;
+    std::vector<std::string> clean;
+    if (res.sigma_q_estimated && sigma_q < kNoiseFree) clean.push_back("angles (" + fmt(sigma_q) + " rad)");
+    if (res.sigma_qd_estimated && sigma_qd < kNoiseFree)
+      clean.push_back("velocities (" + fmt(sigma_qd) + " rad/s)");
+    if (!clean.empty())
+      res.warnings.push_back("the residuals of the logged " + joinNames(clean) +
+                             " are at the level of the estimator's own integration error: the log looks "
+                             "noise-free there (simulated?); the estimates are as exact as that, but the standard "
+                             "errors, which treat that error as noise, are too small to mean much");
+  }
   if (!res.sigma_q_estimated && !robust) {
     const double chi = r.q.squaredNorm() / (sigma_q * sigma_q * r.q.size() * (1.0 - static_cast<double>(p) / m));
     if (chi > 2.0 || chi < 0.5)

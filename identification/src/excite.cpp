@@ -22,6 +22,10 @@ namespace armopt::identification {
 namespace {
 
 constexpr double kInfeasible = 1e6;  // criterion of a design whose information is singular
+// The designs keep their peak velocity 0.1 % under the limits: the estimator's RK4 (10 ms steps)
+// and the replay by `armopt simulate` (DOPRI5, rtol 1e-10) differ by ~1e-5 relative in qd on
+// the default arm, so the replayed motion stays within the limits too.
+constexpr double kVelocityMargin = 1e-3;
 
 Eigen::MatrixXd checkedBounds(const Eigen::MatrixXd& given, int n, double half, const char* what) {
   if (given.size() == 0) {
@@ -53,10 +57,12 @@ struct Design {
   int evaluations = 0;       // criterion evaluations (simulations with sensitivities)
   int value_runs = 0;        // velocity checks (simulations without)
   std::unique_ptr<ShootingSimulator> sim;  // for the velocity checks
+  double rest_ratio = -1.0;  // velocity ratio at amplitude 0 (the mid torques), once computed
   Log log;
   // Cache of the last point.
   std::vector<double> last_x;
-  double last_f = 0.0, last_scale = 0.0;
+  double last_f = 0.0, last_scale = 0.0, last_log_det = 0.0;
+  ExcitationCriterion kind = ExcitationCriterion::LogDet;
   Eigen::MatrixXd last_u;
 
   int dim() const { return n * 2 * L; }
@@ -80,8 +86,9 @@ struct Design {
     return u;
   }
 
-  // max over joints and samples of |qd - mid| / half - 1 (<= 0: within the limits).
-  double violation(const Eigen::MatrixXd& u) {
+  // max over joints and samples of |qd - mid| / half (<= 1: within the limits); 1e3 when the
+  // simulation fails.
+  double velocityRatio(const Eigen::MatrixXd& u) {
     ++value_runs;
     log.u = u;
     Eigen::MatrixXd X;
@@ -91,29 +98,56 @@ struct Design {
       return 1e3;
     }
     if (!X.allFinite()) return 1e3;
-    double v = -1.0;
+    double v = 0.0;
     for (int i = 0; i < n; ++i) {
       const double mid = 0.5 * (vb(i, 0) + vb(i, 1)), half = 0.5 * (vb(i, 1) - vb(i, 0));
-      v = std::max(v, (X.row(n + i).array() - mid).abs().maxCoeff() / half - 1.0);
+      v = std::max(v, (X.row(n + i).array() - mid).abs().maxCoeff() / half);
     }
     return v;
   }
 
-  // The largest amplitude in (0, 1] whose motion stays within the velocity limits, by bisection
-  // (to 1/64; the motion grows with the amplitude, if not always monotonically: the amplitude
-  // returned is one that was checked). 0 when not even 1/64 is within them.
+  // The largest amplitude s in (0, 1] whose motion stays within the velocity limits (with the
+  // margin kVelocityMargin), 0 when none does. The peak velocity grows with s, smoothly though not
+  // always monotonically: the root of r(s) = 1 - margin is bracketed in [0, 1] and found by the
+  // Illinois variant of regula falsi, which converges superlinearly on the smooth r(s) (typically
+  // 3-5 simulations without sensitivities, against 7 of a bisection to 1/64) and to a tight
+  // tolerance, so that the criterion the optimiser sees is continuous in the coefficients instead
+  // of jumping with a bisection's last digit. The amplitude returned is always one that was
+  // simulated and found within the limits.
   double feasibleScale(const std::vector<double>& c) {
-    if (violation(torques(c, 1.0)) <= 0.0) return 1.0;
-    double lo = 0.0, hi = 1.0;
-    for (int k = 0; k < 6; ++k) {
-      const double mid = 0.5 * (lo + hi);
-      (violation(torques(c, mid)) <= 0.0 ? lo : hi) = mid;
+    const double target = 1.0 - kVelocityMargin;
+    double hi = 1.0, g_hi = velocityRatio(torques(c, 1.0)) - target;
+    if (g_hi <= 0.0) return 1.0;
+    if (rest_ratio < 0.0) rest_ratio = velocityRatio(torques(c, 0.0));  // s = 0: mid torques, c-independent
+    double lo = 0.0, g_lo = rest_ratio - target;
+    if (g_lo > 0.0) return 0.0;
+    int side = 0;
+    for (int it = 0; it < 30 && hi - lo > 1e-7 * hi; ++it) {
+      // Regula falsi, kept inside the bracket; Illinois: halve the function value of an end
+      // retained twice, so that the bracket shrinks from both sides.
+      double s = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
+      if (!(s > lo && s < hi)) s = 0.5 * (lo + hi);
+      const double g = velocityRatio(torques(c, s)) - target;
+      if (g <= 0.0) {
+        lo = s;
+        g_lo = g;
+        if (side == -1) g_hi *= 0.5;
+        side = -1;
+        if (g > -1e-6) break;  // within 1e-6 of the target, on the feasible side
+      } else {
+        hi = s;
+        g_hi = g;
+        if (side == 1) g_lo *= 0.5;
+        side = 1;
+      }
     }
     return lo;
   }
 
-  // log det of the relative covariance of theta.
-  double criterion(const Eigen::MatrixXd& u) {
+  // The criterion on the relative covariance of theta: its log det (D-optimal), or the log of
+  // its trace (A-optimal: the sum of the relative variances, dominated by the worst-determined
+  // parameter). log_det receives the log det in both cases (reported).
+  double criterion(const Eigen::MatrixXd& u, double* log_det = nullptr) {
     ++evaluations;
     try {
       const Eigen::MatrixXd C = predictedCovariance(*map, t, u, x0, sigma_q, sigma_qd, max_substep);
@@ -121,7 +155,9 @@ struct Design {
       const Eigen::MatrixXd rel = s.asDiagonal() * C * s.asDiagonal();
       Eigen::LLT<Eigen::MatrixXd> llt(rel);
       if (llt.info() != Eigen::Success || !rel.allFinite()) return kInfeasible;
-      const double f = 2.0 * Eigen::MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+      const double ld = 2.0 * Eigen::MatrixXd(llt.matrixL()).diagonal().array().log().sum();
+      if (log_det) *log_det = ld;
+      const double f = kind == ExcitationCriterion::LogDet ? ld : std::log(rel.trace());
       return std::isfinite(f) ? f : kInfeasible;
     } catch (const std::exception&) {
       return kInfeasible;
@@ -133,7 +169,8 @@ struct Design {
     last_x = x;
     last_scale = feasibleScale(x);
     last_u = torques(x, last_scale);
-    last_f = last_scale > 0.0 ? criterion(last_u) : kInfeasible;
+    last_log_det = kInfeasible;
+    last_f = last_scale > 0.0 ? criterion(last_u, &last_log_det) : kInfeasible;
   }
 };
 
@@ -145,6 +182,12 @@ double objective(const std::vector<double>& x, std::vector<double>& grad, void* 
 }
 
 }  // namespace
+
+ExcitationCriterion excitationCriterionFromString(const std::string& name) {
+  if (name == "d" || name == "log-det" || name == "logdet") return ExcitationCriterion::LogDet;
+  if (name == "a" || name == "trace") return ExcitationCriterion::Trace;
+  throw std::invalid_argument("unknown criterion '" + name + "' (expected d (log det) or a (trace))");
+}
 
 Eigen::VectorXd restState(const dynamics::Model& model) {
   const int n = model.nq();
@@ -215,6 +258,7 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   if (!(o.duration > 0.0) || !(o.rate > 0.0)) throw std::invalid_argument("excite: duration and rate must be > 0");
   if (o.harmonics < 1 || o.starts < 1 || o.max_evaluations < 1)
     throw std::invalid_argument("excite: harmonics, starts and max_evaluations must be >= 1");
+  if (!(o.max_seconds >= 0.0)) throw std::invalid_argument("excite: max_seconds must be >= 0 (0: no time limit)");
   if (!(o.sigma_q > 0.0) || !(o.sigma_qd >= 0.0)) throw std::invalid_argument("excite: need sigma_q > 0, sigma_qd >= 0");
   const FitSpec spec = o.fit.densities.empty() ? FitSpec::all(n) : o.fit;
   const ParameterMap map(model, spec);
@@ -233,6 +277,7 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   d.sigma_qd = o.sigma_qd;
   d.max_substep = o.max_substep > 0.0 ? o.max_substep : std::min(1.0 / o.rate, 0.01);
   d.sim = std::make_unique<ShootingSimulator>(map, d.max_substep);
+  d.kind = o.criterion;
   d.log.t = d.t;
   d.log.q = Eigen::MatrixXd::Zero(d.t.size(), n);
   d.log.qd = Eigen::MatrixXd(d.t.size(), 0);
@@ -268,14 +313,21 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   d.at(plain);
   res.baseline_u = d.last_u;
   res.baseline_scale = d.last_scale;
-  res.baseline_log_det = d.last_f;
+  res.baseline_log_det = d.last_log_det;
 
-  // Multi-start BOBYQA on the shape coefficients (the amplitude follows from the velocity limits).
+  // Multi-start BOBYQA on the shape coefficients (the amplitude follows from the velocity limits):
+  // the first start is the sum-of-sines input itself, the others seeded random coefficients. Each
+  // start runs to convergence or to its share of the evaluation and time budgets.
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   std::vector<double> best_x = plain;
   double best_f = d.last_f;
+  const auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  };
   for (int s = 0; s < o.starts; ++s) {
+    const double remaining = o.max_seconds > 0.0 ? o.max_seconds - elapsed() : 0.0;
+    if (o.max_seconds > 0.0 && remaining <= 0.0) break;
     std::vector<double> x(static_cast<std::size_t>(d.dim()));
     if (s == 0)
       x = plain;
@@ -286,8 +338,11 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
     opt.set_upper_bounds(1.0);
     opt.set_min_objective(objective, &d);
     opt.set_maxeval(o.max_evaluations);
+    if (o.max_seconds > 0.0) opt.set_maxtime(remaining / (o.starts - s));
     opt.set_xtol_rel(1e-4);
     opt.set_ftol_abs(1e-4);  // log det: 1e-4 = 0.01 % in the product of the variances
+    // A tenth of the coefficients' range: BOBYQA's first model stays in the start's basin (0.4
+    // ended ~1 worse in log det from the sum-of-sines start on the default arm).
     opt.set_initial_step(0.2);
     double f = 0.0;
     try {
@@ -304,9 +359,9 @@ ExcitationResult designExcitation(const dynamics::Model& model, const Excitation
   }
   d.at(best_x);
   res.u = d.last_u;
-  res.log_det = d.last_f;
+  res.log_det = d.last_log_det;
   res.feasible = d.last_scale > 0.0;
-  res.max_velocity_ratio = 1.0 + d.violation(res.u);
+  res.max_velocity_ratio = d.velocityRatio(res.u);
   res.predicted_std =
       predictedCovariance(map, d.t, res.u, d.x0, d.sigma_q, d.sigma_qd, d.max_substep).diagonal().cwiseSqrt();
   res.baseline_std = res.baseline_scale > 0.0

@@ -6,7 +6,7 @@
 namespace armopt::identification::detail {
 
 ShootingCost::ShootingCost(const ParameterMap& map, const Log& log, int first, int last, bool continuity,
-                           const Weights& weights, double max_substep)
+                           const Weights& weights, double max_substep, dynamics::DerivativeMethod derivatives)
     : map_(&map),
       log_(&log),
       first_(first),
@@ -19,7 +19,7 @@ ShootingCost::ShootingCost(const ParameterMap& map, const Log& log, int first, i
       nf_(map.nf()),
       rows_per_sample_(log.hasVelocities() ? 2 * map.joints() : map.joints()),
       ncols_(map.nf() + (continuity ? 4 : 2) * map.joints()),
-      sim_(map, max_substep) {
+      sim_(map, max_substep, derivatives) {
   for (int j = 0; j < nf_; ++j) mutable_parameter_block_sizes()->push_back(1);
   mutable_parameter_block_sizes()->push_back(nx_);
   if (continuity_) mutable_parameter_block_sizes()->push_back(nx_);

@@ -34,7 +34,7 @@ struct Weights {
 class ShootingCost final : public ceres::CostFunction {
  public:
   ShootingCost(const ParameterMap& map, const Log& log, int first, int last, bool continuity, const Weights& weights,
-               double max_substep);
+               double max_substep, dynamics::DerivativeMethod derivatives = dynamics::DerivativeMethod::Jet);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 

@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <exception>
+#include <limits>
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptData.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
@@ -71,10 +74,13 @@ double ipopt_bound(double b) { return std::clamp(b, -1e20, 1e20); }
 using ConstMap = Eigen::Map<const Eigen::VectorXd>;
 using Map = Eigen::Map<Eigen::VectorXd>;
 
+using Clock = std::chrono::steady_clock;
+
 class TranscriptionNlp : public Ipopt::TNLP {
  public:
-  TranscriptionNlp(const Transcription& tr, const Eigen::VectorXd& z0, Eigen::VectorXd g_scaling, bool exact_hessian)
-      : tr_(tr), z0_(z0), g_scaling_(std::move(g_scaling)), exact_hessian_(exact_hessian) {}
+  TranscriptionNlp(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, Eigen::VectorXd g_scaling,
+                   bool exact_hessian)
+      : tr_(tr), z0_(z0), duals_(duals), g_scaling_(std::move(g_scaling)), exact_hessian_(exact_hessian) {}
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& index_style) override {
     n = tr_.num_variables();
@@ -105,10 +111,17 @@ class TranscriptionNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* /*z_L*/, Number* /*z_U*/,
-                          Index /*m*/, bool init_lambda, Number* /*lambda*/) override {
-    if (init_z || init_lambda) return false;  // no warm start of the multipliers (yet)
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,
+                          bool init_lambda, Number* lambda) override {
+    // Ipopt asks for multipliers only with warm_start_init_point, which solve_ipopt sets only
+    // when it has them.
+    if ((init_z || init_lambda) && duals_ == nullptr) return false;
     if (init_x) Map(x, n) = z0_;
+    if (init_z) {
+      Map(z_L, n) = duals_->z_lower;
+      Map(z_U, n) = duals_->z_upper;
+    }
+    if (init_lambda) Map(lambda, m) = duals_->lambda;
     return true;
   }
 
@@ -148,8 +161,9 @@ class TranscriptionNlp : public Ipopt::TNLP {
 
   void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number* z_L, const Number* z_U,
                          Index m, const Number* /*g*/, const Number* lambda, Number /*obj_value*/,
-                         const Ipopt::IpoptData* /*ip_data*/, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+                         const Ipopt::IpoptData* ip_data, Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
     finalized = true;
+    if (ip_data != nullptr) barrier = ip_data->curr_mu();
     solver_return = status;
     z = ConstMap(x, n);
     z_lower = ConstMap(z_L, n);
@@ -160,33 +174,52 @@ class TranscriptionNlp : public Ipopt::TNLP {
   bool finalized = false;
   Ipopt::SolverReturn solver_return = Ipopt::UNASSIGNED;
   Eigen::VectorXd z, z_lower, z_upper, lambda_;
-  std::string error;  // first exception thrown by a callback
+  double barrier = std::numeric_limits<double>::quiet_NaN();
+  double function_seconds = 0.0;  // wall time inside the eval_* callbacks
+  std::string error;              // first exception thrown by a callback
 
  private:
+  // Runs one callback: its time goes to function_seconds, an exception to `error` (Ipopt then
+  // sees a failed evaluation and backtracks or stops) instead of unwinding through Fortran.
   template <class F>
   bool guarded(F&& f) {
+    const auto t0 = Clock::now();
+    bool ok = true;
     try {
       f();
-      return true;
     } catch (const std::exception& e) {
       if (error.empty()) error = e.what();
-      return false;
+      ok = false;
     }
+    function_seconds += std::chrono::duration<double>(Clock::now() - t0).count();
+    return ok;
   }
 
   const Transcription& tr_;
   Eigen::VectorXd z0_;
+  const Duals* duals_;
   Eigen::VectorXd g_scaling_;
   bool exact_hessian_;
 };
 
-}  // namespace
 
-Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const IpoptOptions& options) {
-  const auto start = std::chrono::steady_clock::now();
+Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, const IpoptOptions& options) {
+  const auto start = Clock::now();
   if (z0.size() != tr.num_variables())
     throw std::invalid_argument("solve_ipopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
                                 std::to_string(tr.num_variables()));
+  if (duals) {
+    const Eigen::Index n = tr.num_variables(), m = tr.num_constraints();
+    if (duals->lambda.size() != m || duals->z_lower.size() != n || duals->z_upper.size() != n)
+      throw std::invalid_argument("solve_ipopt: the multipliers (" + std::to_string(duals->lambda.size()) + " lambda, " +
+                                  std::to_string(duals->z_lower.size()) + " z_lower, " +
+                                  std::to_string(duals->z_upper.size()) + " z_upper) do not fit this NLP (" +
+                                  std::to_string(m) + " constraints, " + std::to_string(n) +
+                                  " variables): they belong to another mesh or problem");
+    if (!duals->lambda.allFinite() || !duals->z_lower.allFinite() || !duals->z_upper.allFinite() ||
+        (duals->z_lower.array() < 0.0).any() || (duals->z_upper.array() < 0.0).any())
+      throw std::invalid_argument("solve_ipopt: the multipliers must be finite, and z_lower, z_upper >= 0");
+  }
   const bool exact = options.hessian == "exact";
   if (!exact && options.hessian != "limited-memory")
     throw std::invalid_argument("solve_ipopt: hessian must be \"exact\" or \"limited-memory\", got \"" +
@@ -207,6 +240,17 @@ Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const Ipo
   ok = o->SetStringValue("linear_solver", options.linear_solver) && ok;
   ok = o->SetStringValue("hessian_approximation", exact ? "exact" : "limited-memory") && ok;
   ok = o->SetStringValue("nlp_scaling_method", scaling_method) && ok;
+  if (duals) {
+    const WarmStartOptions& w = options.warm_start;
+    ok = o->SetStringValue("warm_start_init_point", "yes") && ok;
+    for (const char* k : {"warm_start_bound_push", "warm_start_bound_frac", "warm_start_slack_bound_push",
+                          "warm_start_slack_bound_frac"})
+      ok = o->SetNumericValue(k, w.bound_push) && ok;
+    ok = o->SetNumericValue("warm_start_mult_bound_push", w.mult_bound_push) && ok;
+    // The barrier the earlier solve ended with (never below Ipopt's mu_min default 1e-11).
+    const double mu = std::isfinite(duals->barrier) && duals->barrier > 0.0 ? std::max(duals->barrier, 1e-11) : w.mu_init;
+    ok = o->SetNumericValue("mu_init", mu) && ok;
+  }
   for (const auto& [k, v] : options.string_options) ok = o->SetStringValue(k, v) && ok;
   for (const auto& [k, v] : options.numeric_options) ok = o->SetNumericValue(k, v) && ok;
   for (const auto& [k, v] : options.integer_options) ok = o->SetIntegerValue(k, v) && ok;
@@ -214,13 +258,16 @@ Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const Ipo
 
   Eigen::VectorXd scaling;
   if (options.scaling == "defects") scaling = tr.constraint_scaling(z0);
-  Ipopt::SmartPtr<TranscriptionNlp> nlp = new TranscriptionNlp(tr, z0, scaling, exact);
+  Ipopt::SmartPtr<TranscriptionNlp> nlp = new TranscriptionNlp(tr, z0, duals, scaling, exact);
 
   Result r;
   r.solver = "ipopt";
   // An empty file name: no ipopt.opt is read from the working directory.
   Ipopt::ApplicationReturnStatus status = app->Initialize("");
+  const auto t_opt = Clock::now();
   if (status == Ipopt::Solve_Succeeded) status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
+  r.function_seconds = nlp->function_seconds;
+  r.solver_seconds = std::chrono::duration<double>(Clock::now() - t_opt).count() - r.function_seconds;
 
   r.status = status_name(status);
   r.detail = solver_return_name(nlp->solver_return);
@@ -233,12 +280,23 @@ Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const Ipo
     r.lambda = nlp->lambda_;
     r.z_lower = nlp->z_lower;
     r.z_upper = nlp->z_upper;
+    r.barrier = nlp->barrier;
   } else {
     r.z = z0;
   }
   detail::complete(tr, r);
-  r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  r.solve_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return r;
+}
+
+}  // namespace
+
+Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const IpoptOptions& options) {
+  return solve(tr, z0, nullptr, options);
+}
+
+Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const Duals& duals, const IpoptOptions& options) {
+  return solve(tr, z0, &duals, options);
 }
 
 }  // namespace armopt::optimal_control

@@ -60,6 +60,7 @@ class ReducedNlp {
   }
 
   double objective(unsigned n, const double* x, double* grad) {
+    const Timer timer(function_seconds);
     ++evaluations;
     const Eigen::VectorXd& z = expand(x);
     if (grad) {
@@ -77,6 +78,7 @@ class ReducedNlp {
     double bound;
   };
   void rows(const std::vector<Row>& set, unsigned n, double* result, const double* x, double* grad) {
+    const Timer timer(function_seconds);
     const Eigen::VectorXd& z = expand(x);
     Eigen::VectorXd g(tr_.num_constraints());
     tr_.constraints(z, g);
@@ -107,8 +109,17 @@ class ReducedNlp {
   }
 
   int evaluations = 0;
+  double function_seconds = 0.0;  // wall time inside the callbacks
 
  private:
+  // Adds the lifetime of the scope to `total`.
+  struct Timer {
+    double& total;
+    std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+    explicit Timer(double& t) : total(t) {}
+    ~Timer() { total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+  };
+
   const Transcription& tr_;
   Eigen::VectorXd full_;
   std::vector<int> free_;
@@ -161,6 +172,7 @@ Result solve_nlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlo
   for (unsigned i = 0; i < n; ++i) x[i] = std::clamp(x[i], nlp.lower()[i], nlp.upper()[i]);
   double f = 0.0;
   nlopt_result code = NLOPT_FAILURE;
+  const auto t_opt = std::chrono::steady_clock::now();
   try {
     code = static_cast<nlopt_result>(opt.optimize(x, f));
   } catch (const nlopt::roundoff_limited&) {
@@ -176,6 +188,9 @@ Result solve_nlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlo
     code = NLOPT_FAILURE;
     r.detail = e.what();
   }
+  r.function_seconds = nlp.function_seconds;
+  r.solver_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_opt).count() - r.function_seconds;
   r.status = nlopt_result_to_string(code);
   r.z = nlp.expand(x.data());
   r.iterations = nlp.evaluations;

@@ -172,7 +172,8 @@ TEST_F(CliIdentify, NamesWhatTheLogDoesNotExcite) {
   nominal.links[2].a.x() = 0.0;
   ad::saveModel(nominal, path("nominal.json"));
   writeInputs("U.csv", 6.0, /*u1_scale=*/0.0);
-  simulateLog("L.csv", 6.0, "0.001", "0", "true.json", "0,-1.2,0.4,0,0.3,-0.2");
+  // Noisy velocities too: exact ones would add the (true) warning that they look noise-free.
+  simulateLog("L.csv", 6.0, "0.001", "0.01", "true.json", "0,-1.2,0.4,0,0.3,-0.2");
   const auto r = run(args({"identify", "--model", "nominal.json", "--log", "L.csv", "--out", "fit.json"}));
   expectSuccess(r);
   EXPECT_NE(r.out.find("warning: density1 is not excited"), std::string::npos) << r.out;

@@ -71,6 +71,12 @@ TEST_F(CliExcite, RefusesBadOptions) {
   expectFailure(run(args({"excite", "--model", m, "--duration", "2", "--rate", "50", "--x0", "0,0", "--out",
                           "U.csv"})),
                 "armopt excite: ", {"--x0", "expected 6"}, before);
+  expectFailure(run(args({"excite", "--model", m, "--duration", "2", "--rate", "50", "--criterion", "e", "--out",
+                          "U.csv"})),
+                "armopt excite: ", {"--criterion", "expected d"}, before);
+  expectFailure(run(args({"excite", "--model", m, "--duration", "2", "--rate", "50", "--max-seconds", "-1",
+                          "--out", "U.csv"})),
+                "armopt excite: ", {"--max-seconds"}, before);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include "cli_helpers.hpp"
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 namespace {
@@ -37,7 +38,10 @@ TEST_F(CliOptimize, WritesTheTrajectoryAndTheSummary) {
   expectSuccess(r);
   for (const char* part : {"status: Solve_Succeeded", "cost: 150.4282", "iterations: ", "local error: ", "solve time: "})
     EXPECT_NE(r.out.find(part), std::string::npos) << part << " missing in:\n" << r.out;
-  EXPECT_EQ(files(), (std::set<std::string>{"traj.csv", "s.json"}));  // no temporary file left
+  // The multipliers beside the trajectory (for a warm start); no temporary file left.
+  EXPECT_EQ(files(), (std::set<std::string>{"traj.csv", "traj.duals.json", "s.json"}));
+  for (const char* part : {"solve time: ", " s (functions ", " s, solver "})
+    EXPECT_NE(r.out.find(part), std::string::npos) << part << " missing in:\n" << r.out;
 
   const armopt::dynamics::Table t = armopt::dynamics::readCsv(path("traj.csv"));
   EXPECT_EQ(t.names, (std::vector<std::string>{"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3", "node"}));
@@ -69,6 +73,27 @@ TEST_F(CliOptimize, WritesTheTrajectoryAndTheSummary) {
   EXPECT_EQ(s["constraints"], 50 * 2 * 6);
   EXPECT_EQ(s["start"]["index"], 0);
   EXPECT_EQ(s["hessian"], "exact cost and dynamics");
+  // Where the time went: callbacks (transcription, dynamics) and Ipopt's own work.
+  EXPECT_GT(s["function_seconds"].get<double>(), 0.0);
+  EXPECT_GT(s["solver_seconds"].get<double>(), 0.0);
+  EXPECT_LE(s["function_seconds"].get<double>() + s["solver_seconds"].get<double>(), s["solve_seconds"].get<double>());
+  EXPECT_FALSE(s.contains("warm_start"));  // a linear guess
+
+  const json d = json::parse(readFile(path("traj.duals.json")));
+  EXPECT_EQ(d["format"], "armopt duals 1");
+  EXPECT_EQ(d["method"], "hermite-simpson");
+  EXPECT_EQ(d["intervals"], 50);
+  EXPECT_EQ(d["success"], true);
+  EXPECT_EQ(d["lambda"].size(), 600u);
+  EXPECT_EQ(d["z_lower"].size(), 909u);
+}
+
+TEST_F(CliOptimize, NoDualsWritesTheTrajectoryOnly) {
+  json j = minTorque();
+  j["transcription"]["intervals"] = 10;
+  const auto r = run(args({"optimize", "--problem", writeProblem(j), "--out", "traj.csv", "--no-duals"}));
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(files(), (std::set<std::string>{"p.json", "traj.csv"}));
 }
 
 TEST_F(CliOptimize, JsonPrintsTheSummary) {
@@ -111,12 +136,25 @@ TEST_F(CliOptimize, StartsAndGuessFromAFile) {
   const auto second = run(args({"optimize", "--problem", writeProblem(j, "q.json"), "--out", "b.csv", "--summary", "b.json"}));
   EXPECT_EQ(second.code, 0) << second.err;
   const json b = json::parse(readFile(path("b.json")));
-  EXPECT_LE(b["iterations"].get<int>(), 12);
-  EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 1e-8 * a["cost"].get<double>());
+  // a.duals.json beside a.csv: a primal-dual warm start that stays at the optimum.
+  EXPECT_EQ(b["warm_start"]["duals"], true) << b["warm_start"];
+  EXPECT_NE(second.out.find("warm start: primal-dual"), std::string::npos) << second.out;
+  EXPECT_LE(b["iterations"].get<int>(), 5);
+  EXPECT_NEAR(b["cost"].get<double>(), a["cost"].get<double>(), 1e-9 * a["cost"].get<double>());
   // --guess does the same from the command line.
   const auto third = run(args({"optimize", "--problem", p, "--out", "c.csv", "--summary", "c.json", "--guess", "a.csv"}));
   EXPECT_EQ(third.code, 0) << third.err;
-  EXPECT_LE(json::parse(readFile(path("c.json")))["iterations"].get<int>(), 12);
+  const json c = json::parse(readFile(path("c.json")));
+  EXPECT_EQ(c["warm_start"]["duals"], true) << c["warm_start"];
+  EXPECT_LE(c["iterations"].get<int>(), 5);
+  // Without the duals file: primal only, still at the optimum.
+  std::filesystem::remove(path("a.duals.json"));
+  const auto fourth = run(args({"optimize", "--problem", p, "--out", "d.csv", "--summary", "d.json", "--guess", "a.csv"}));
+  EXPECT_EQ(fourth.code, 0) << fourth.err;
+  const json d = json::parse(readFile(path("d.json")));
+  EXPECT_EQ(d["warm_start"]["duals"], false);
+  EXPECT_LE(d["iterations"].get<int>(), 12);
+  EXPECT_NEAR(d["cost"].get<double>(), a["cost"].get<double>(), 1e-8 * a["cost"].get<double>());
 }
 
 TEST_F(CliOptimize, AFailedSolveSaysSoAndExitsNonZero) {
@@ -173,7 +211,8 @@ TEST_F(CliOptimize, BadInputIsRefusedWithOneLineAndNoFile) {
 TEST_F(CliOptimize, HelpDescribesEveryOption) {
   const auto r = run(args({"optimize", "--help"}));
   EXPECT_EQ(r.code, 0);
-  for (const char* opt : {"--problem", "--out", "--summary", "--starts", "--guess", "--ipopt", "--json", "local error"})
+  for (const char* opt :
+       {"--problem", "--out", "--summary", "--starts", "--guess", "--no-duals", "--ipopt", "--json", "local error"})
     EXPECT_NE(r.out.find(opt), std::string::npos) << opt;
 }
 

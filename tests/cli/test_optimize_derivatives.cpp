@@ -101,7 +101,9 @@ TEST(ArmDynamics, EvalAndJacobianAgreeWithFiniteDifferences) {
       Eigen::MatrixXd A(nx, nx), B(nx, n);
       dyn.eval(p.x, p.u, xdot);
       dyn.jacobian(p.x, p.u, xdot2, A, B);
-      expectClose(xdot2, xdot, 1e-13, "xdot of jacobian() vs eval()");
+      // Two routes (eval: ABA; jacobian: the step's exact-derivative path through M(q)^-1)
+      // agree to rounding, amplified by |M^-1| ~ 1e3 on the default arm: 1e-12, not 1e-13.
+      expectClose(xdot2, xdot, 1e-12, "xdot of jacobian() vs eval()");
       EXPECT_EQ(xdot.head(n), p.x.tail(n));
       Eigen::VectorXd z(nx + n);
       z << p.x, p.u;

@@ -55,7 +55,9 @@ TEST_P(NoiseFree, RecoversTheTruth) {
   EXPECT_LT(rel.cwiseAbs().maxCoeff(), 1e-6) << rel.transpose();
   EXPECT_LT((r.initial_state - armopt::test::startState()).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_TRUE(r.converged) << r.termination;
-  EXPECT_TRUE(r.warnings.empty()) << joined(r.warnings);
+  // The only warning: the log is noise-free (the residuals are the integration error).
+  ASSERT_EQ(r.warnings.size(), 1u) << joined(r.warnings);
+  EXPECT_TRUE(mentions(r.warnings, "looks noise-free")) << joined(r.warnings);
   EXPECT_LT(r.rms_residual, 1e-7);
   // The fitted model, for users who go on with it.
   EXPECT_NEAR(r.model.links[1].density, 2430.0, 1e-3);
@@ -251,6 +253,18 @@ TEST(Identifiability, NamesCollinearPairsAndCombinations) {
   B -= 0.9995 * v * v.transpose();
   const ai::Identifiability id3 = ai::checkIdentifiability(names, 1e6 * B, Eigen::MatrixXd());
   EXPECT_TRUE(mentions(id3.warnings, "density1, density2 and density3")) << joined(id3.warnings);
+  // Every parameter scaled together leaves the motion unchanged (zero torque: M, the gravity
+  // torques and k all scale alike), and one of them (density1: joint 1 barely moves) is weakly
+  // determined: it has a small share of the normalised eigenvector but moves as much as the others
+  // in relative terms, and is named with them.
+  {
+    const Eigen::Vector4d w = Eigen::Vector4d::Ones().normalized();  // relative null direction
+    const Eigen::Matrix4d P = Eigen::Matrix4d::Identity() - w * w.transpose();
+    const Eigen::Vector4d a(1e2, 1e6, 2e6, 4e6);
+    const Eigen::Matrix4d Fs = P * a.asDiagonal() * P;
+    const ai::Identifiability ids = ai::checkIdentifiability(names, Fs, Eigen::MatrixXd());
+    EXPECT_TRUE(mentions(ids.warnings, "density1, density2, density3 and friction")) << joined(ids.warnings);
+  }
   // A parameter with no information at all.
   Eigen::MatrixXd Z = 1e6 * Eigen::MatrixXd::Identity(4, 4);
   Z(3, 3) = 0.5;  // relative standard error 1/sqrt(0.5) = 141 %
@@ -275,4 +289,61 @@ TEST(Estimator, RefusesWhatItCannotFit) {
   tiny.u.conservativeResize(3, 3);
   tiny.qd.conservativeResize(3, 3);
   EXPECT_THROW(ai::identify(armopt::test::nominalArm(), tiny, ai::FitSpec::all(3)), std::invalid_argument);
+}
+
+// A fast, chaotic log: a light double pendulum whirled by large torques (up to ~50 rad/s). The
+// multiple-shooting stage with the default 0.5 s segments is stuck far from the optimum (errors of
+// a segment's start grow beyond the fit's basin within it), so it halves its segments until its
+// residuals come down to the noise; single shooting over the whole 10 s would amplify any error of
+// the start a million-fold and more, so the fit says so instead of printing confident numbers, with
+// the multiple-shooting estimates.
+TEST(Estimator, ChaoticLogFallsBackToMultipleShootingWithAWarning) {
+  auto pendulum = [](double d1, double d2, double k) {
+    ad::Model m;
+    m.name = "pendulum2";
+    m.gravity = 9.81;
+    m.friction = {k};
+    m.links.resize(2);
+    m.links[0].density = d1;
+    m.links[0].size = {0.05, 0.40, 0.05};
+    m.links[0].axis = {1, 0, 0};
+    m.links[0].a = {0, 0, 0};
+    m.links[0].b = {0, 0.2, 0};
+    m.links[0].pin = m.links[0].a;
+    m.links[1].density = d2;
+    m.links[1].size = {0.04, 0.30, 0.04};
+    m.links[1].axis = {1, 0, 0};
+    m.links[1].a = {0.045, 0.2, 0};
+    m.links[1].b = {0, 0.15, 0};
+    m.links[1].pin = m.links[1].a;
+    m.validate();
+    return m;
+  };
+  const ad::Model truth = pendulum(7000, 8200, 0.08), nominal = pendulum(7800, 7800, 0.05);
+  const Eigen::VectorXd t = ad::sampleTimes(10.0, 100.0);
+  Eigen::MatrixXd u(t.size(), 2);
+  for (Eigen::Index k = 0; k < t.size(); ++k) {
+    const double s = t[k];
+    u(k, 0) = 12.0 * std::sin(2.0 * s + 0.3) + 6.0 * std::sin(5.3 * s + 1.0);
+    u(k, 1) = 4.0 * std::sin(3.1 * s) + 2.0 * std::sin(7.7 * s + 0.5);
+  }
+  LogSpec spec;
+  spec.sigma_q = 1e-3;
+  spec.velocities = false;
+  spec.seed = 3;
+  Eigen::VectorXd x0(4);
+  x0 << 0.2, -0.5, 0.0, 0.0;
+  const ai::Log log = armopt::test::makeLog(truth, ad::Input::zeroOrderHold(t, u), spec, x0);
+  ASSERT_GT(log.q.colwise().maxCoeff().maxCoeff() - log.q.colwise().minCoeff().minCoeff(), 20.0) << "not fast";
+  const ai::FitResult r = ai::identify(nominal, log, ai::FitSpec::all(2));
+  EXPECT_GT(r.segments, 20) << "the segments were halved";
+  const Eigen::Vector3d expected(7000, 8200, 0.08);
+  for (int j = 0; j < 3; ++j) EXPECT_NEAR(r.estimate[j] / expected[j], 1.0, 0.01) << r.parameters[j];
+  if (mentions(r.warnings, "too sensitive to its initial state")) {
+    EXPECT_TRUE(r.std.array().isNaN().all()) << "no confident numbers";
+    EXPECT_FALSE(r.converged);
+  } else {
+    // Single shooting did follow the motion: then its standard errors hold.
+    for (int j = 0; j < 3; ++j) EXPECT_LT(std::abs(r.estimate[j] - expected[j]), 4.0 * r.std[j]) << r.parameters[j];
+  }
 }

@@ -105,4 +105,29 @@ TEST(Excite, RefusesBadOptions) {
   o = smallDesign();
   o.harmonics = 0;
   EXPECT_THROW(ai::designExcitation(ad::defaultArm(), o), std::invalid_argument);
+  o = smallDesign();
+  o.max_seconds = -1.0;
+  EXPECT_THROW(ai::designExcitation(ad::defaultArm(), o), std::invalid_argument);
+  EXPECT_THROW(ai::excitationCriterionFromString("e"), std::invalid_argument);
+  EXPECT_EQ(ai::excitationCriterionFromString("a"), ai::ExcitationCriterion::Trace);
+  EXPECT_EQ(ai::excitationCriterionFromString("d"), ai::ExcitationCriterion::LogDet);
+}
+
+// The A-optimal criterion and the time budget: a design that beats the baseline on the sum of the
+// relative variances, and a budget that ends the search early (after its first start).
+TEST(Excite, TraceCriterionAndTimeBudget) {
+  const ad::Model model = ad::defaultArm();
+  ai::ExcitationOptions o = smallDesign();
+  o.criterion = ai::ExcitationCriterion::Trace;
+  const ai::ExcitationResult r = ai::designExcitation(model, o);
+  ASSERT_TRUE(r.feasible);
+  const Eigen::VectorXd rel = r.predicted_std.cwiseQuotient(r.model_value);
+  const Eigen::VectorXd base = r.baseline_std.cwiseQuotient(r.model_value);
+  EXPECT_LT(rel.squaredNorm(), base.squaredNorm());
+  EXPECT_LE(r.max_velocity_ratio, 1.0);
+  o.starts = 50;
+  o.max_seconds = 1e-3;
+  const ai::ExcitationResult quick = ai::designExcitation(model, o);
+  EXPECT_LT(quick.starts, 50);
+  EXPECT_TRUE(quick.feasible);
 }

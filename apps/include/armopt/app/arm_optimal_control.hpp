@@ -148,6 +148,27 @@ void writeTrajectory(const std::string& path, const oc::Trajectory& trajectory, 
 /// Reads t, q.., qd.., u.. (node optional, other columns ignored); times must increase.
 oc::Trajectory readTrajectory(const std::string& path, int joints);
 
+/// The multipliers of a solve, saved beside its trajectory CSV so that a warm start from that
+/// file is a primal-dual one and stays at its optimum (docs/formats.md, "Duals JSON"). They
+/// belong to one NLP: the transcription method, the mesh and the variable layout (sizes, free
+/// final time, peak variable), all recorded and checked before use.
+struct SavedDuals {
+  std::string source;  // the file, for messages
+  std::string method;  // "trapezoidal" or "hermite-simpson"
+  std::vector<double> mesh;  // interval lengths as fractions of T
+  int variables = 0, constraints = 0;
+  bool success = false;  // of the solve that produced them (a failed one is not used)
+  Eigen::VectorXd z;     // the primal point, exactly (the CSV's values, in NLP order)
+  oc::Duals duals;
+};
+/// "traj.csv" -> "traj.duals.json" (any other name: + ".duals.json").
+std::string dualsPathFor(const std::string& trajectory_path);
+/// Writes whole or not at all (17 significant digits: exact round trip).
+void writeDuals(const std::string& path, const std::string& method, const std::vector<double>& mesh,
+                const oc::Result& result);
+/// Reads and checks the structure; throws std::invalid_argument naming the file and the key.
+SavedDuals readDuals(const std::string& path);
+
 /// Local-error tolerance used for the warning when the problem gives no transcription.tolerance
 /// (rad, rad/s).
 inline constexpr double kDefaultLocalErrorTolerance = 1e-3;
@@ -162,8 +183,10 @@ struct OptimizeOptions {
   int max_refinements = 8;
   /// Mesh-size cap for refinement.
   int max_intervals = 4000;
-  /// A guess that replaces the problem's (e.g. from a file given on the command line).
+  /// A guess that replaces the problem's (e.g. from a file given on the command line), and its
+  /// saved multipliers if any (used when they fit the first mesh, see optimize()).
   const oc::Trajectory* guess = nullptr;
+  const SavedDuals* guess_duals = nullptr;
   /// Ipopt's print level (0 silent) and extra options passed to Ipopt as is (override the
   /// defaults chosen by ipoptOptionsFor).
   int print_level = 0;
@@ -181,6 +204,7 @@ struct SolveRecord {
   double cost = 0.0;
   int iterations = 0;
   double seconds = 0.0;
+  double function_seconds = 0.0;  // of seconds: in the NLP's callbacks (oc::Result)
   double local_error = 0.0;  // NaN when not computed (failed solve)
 };
 
@@ -197,6 +221,15 @@ struct OptimizeReport {
   bool tolerance_met = false;
   int iterations = 0;          // summed over starts and refinements
   double solve_seconds = 0.0;  // wall time: set-up, starts, refinements, error measurement
+  /// Of solve_seconds, summed over every solve: in the NLP's callbacks (transcription and
+  /// dynamics: cost, constraints, Jacobian, Hessian), and the solver's own work (Ipopt: linear
+  /// solver, line search, ...). The rest is set-up, local error and measurements.
+  double function_seconds = 0.0;
+  double solver_seconds = 0.0;
+  /// Warm start from a file: whether its saved multipliers were used, and if not why not
+  /// (empty when there was no file).
+  bool dual_warm_start = false;
+  std::string warm_start_note;
   int start = 0;               // the winning start
   std::string start_description;
   int refinements = 0;
@@ -209,20 +242,32 @@ struct OptimizeReport {
   Eigen::VectorXd peak_u;
 };
 
+/// How close a starting point is believed to be to the optimum (primal only; a primal-dual start
+/// takes oc::WarmStartOptions).
+enum class WarmStart {
+  cold,          // a guess (linear, swing-back, perturbed): Ipopt's defaults
+  interpolated,  // an optimum of another mesh interpolated onto this one (refinement, a file)
+  on_mesh,       // a point of this very NLP (a file on the same mesh): likely its optimum
+};
+
 /// The Ipopt options used for a problem: its tol, max_iter and hessian, plus the defaults of this
-/// driver (documented in the .cpp next to their reasons); `warm` for a refinement pass.
-oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, bool warm, const OptimizeOptions& options);
+/// driver for the kind of start (documented in the .cpp next to their reasons).
+oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, WarmStart warm, const OptimizeOptions& options);
 
 /// Solves the problem:
 /// 1. every start on the problem's mesh (uniform, transcription.intervals); the best is the
 ///    successful one of lowest cost (a failed one only when none succeeds). A guess from a file
 ///    or OptimizeOptions::guess is treated as an earlier optimum: warm-start settings (retried
-///    with the cold ones if that fails);
+///    with the cold ones if that fails). Its saved multipliers (the file's dualsPathFor sidecar,
+///    or OptimizeOptions::guess_duals) make it a primal-dual warm start when they fit: same
+///    method and mesh (with transcription.tolerance the first mesh is then the saved one: the
+///    mesh is the refinement's output, not an input), same layout, a successful solve, and a
+///    primal point equal to the trajectory's; otherwise primal only, and warm_start_note says why;
 /// 2. with transcription.tolerance: while the local error is over it (and at most
 ///    max_refinements times), split every interval whose local error exceeds the tolerance into
 ///    2 parts, or 3 when halving cannot be enough (local error ~ h^(order+1)), interpolate the
 ///    solution onto the new mesh (states by the cubic Hermite interpolant, controls by the
-///    scheme's own interpolant; primal only: solve_ipopt takes no multipliers) and solve warm.
+///    scheme's own interpolant; primal only: the multipliers of another mesh do not fit) and solve warm.
 ///    A failed pass keeps the last solved mesh (the local error is then over the tolerance);
 /// 3. local and resimulation errors and peak loads of the final solution.
 /// Never throws for a failed solve (the report says); throws std::invalid_argument for a bad

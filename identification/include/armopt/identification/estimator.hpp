@@ -25,7 +25,12 @@
 // taken from the first sample). The bounds are always on in stage 2; in stage 3 only when a
 // parameter starts within 5 % of its bound or the fit crosses one (then it is redone with them):
 // a bounded Ceres problem evaluates the Jacobian at every candidate step, one more simulation
-// with sensitivities at the end of the fit. Derivatives are exact (shooting.hpp).
+// with sensitivities at the end of the fit).
+//
+// Derivatives: every Jacobian is the chain rule through the RK4 steps of the differentiable step's
+// own step Jacobians (shooting.hpp), by default its exact Jet ones (`derivatives`): exact to
+// rounding, so the Gauss-Newton steps and the covariance carry no differencing error, and, as
+// measured, ~3x cheaper than its central differences (see `derivatives` below).
 //
 // Robust loss (optional): Huber on every measured value (a row of a residual block, not the
 // block, so one bad sample does not discount its whole segment), applied as ceres::HuberLoss
@@ -56,7 +61,9 @@
 //   excites the arm the same number is ~1e-5.)
 // - among the others, a tiny eigenvalue (< `eigenvalue_threshold`) of the normalised information
 //   D^-1/2 F D^-1/2 names the parameters of its eigenvector (a combination the log does not pin
-//   down), and every pair with |correlation| > `correlation_threshold` is named.
+//   down: those with a share >= 0.25 of it, normalised or in relative changes, so that a weakly
+//   determined member is named too), and every pair with |correlation| > `correlation_threshold`
+//   is named.
 #pragma once
 
 #include "armopt/dynamics/model.hpp"
@@ -85,8 +92,27 @@ struct EstimatorOptions {
   double huber_threshold = 1.345;
   // Largest RK4 substep of the estimator's simulation (shooting.hpp).
   double max_substep = kDefaultMaxSubstep;
+  // Source of the sensitivities (every Jacobian of the fit and the covariance): the step's exact
+  // Jet Jacobians (default), or its central differences (~1e-11 relative; a cross-check). Jet is
+  // the default because it is exact and, measured with BM_IdentSensitivities* (10 s at 100 Hz,
+  // 5000 RK4 steps with d/d(x0, 4 parameters)), ~3x cheaper: 15 us per step against 51 us
+  // (bench/bench_identification.cpp).
+  dynamics::DerivativeMethod derivatives = dynamics::DerivativeMethod::Jet;
   // Multiple-shooting segment length (s); <= 0 or >= the log's length skips stage 2.
   double segment_duration = 0.5;
+  // Stage 2 is redone with segments half as long while its angle residuals (rms) exceed this
+  // multiple of the smoothing's (stage 1), which follow the motion to about the noise whatever
+  // the model: 3x is far outside what noise does on hundreds of samples (a converged fit has
+  // ~1x), and reached by a fit stuck in a wrong basin (fast or chaotic motion).
+  double stuck_factor = 3.0;
+  // Shortest segment the halving goes to (samples): each segment has 2n unknown states, so it needs
+  // a few samples of n angles to be determined.
+  int min_segment_samples = 5;
+  // Largest growth of a change of the initial state over the log (max_k |dq_k/dx0| / |dq_0/dx0|,
+  // at the multiple-shooting optimum) for which the single-shooting stage is run: 1e6 lets the
+  // estimator's integration error (~1e-9 rad) grow to 1e-3 rad, a realistic noise level. Beyond
+  // it (chaotic logs) the multiple-shooting estimates are reported, without standard errors.
+  double max_amplification = 1e6;
   // Largest RK4 substep of the multiple-shooting stage (never below max_substep). 10 ms: one step
   // per sample at 100 Hz; within a 0.5 s segment its error on the default arm is ~1e-5 rad, which
   // moves this stage's optimum by a fraction of a standard error at realistic noise levels; the

@@ -8,25 +8,31 @@
 // so the torque bounds [mid - half, mid + half] hold by construction; f0 = 1 / duration by
 // default (the series is periodic over the experiment) and the coefficients live in [-1, 1].
 //
-// Criterion (D-optimality): the log-determinant of the predicted covariance of the fitted
-// parameters, relative to their model values, with the initial state a nuisance (its information
-// is marginalised out, as in the estimator's covariance): from the sensitivities of the simulated
-// q (and qd, when the experiment will log it) to (x0, theta) by the step's Phi_x / Phi_p chain
-// (shooting.hpp), at the model's values, with noise levels sigma_q, sigma_qd:
+// Criterion (D-optimality by default): the log-determinant of the predicted covariance of the
+// fitted parameters, relative to their model values, with the initial state a nuisance (its
+// information is marginalised out, as in the estimator's covariance): from the sensitivities of
+// the simulated q (and qd, when the experiment will log it) to (x0, theta) by the step's
+// Phi_x / Phi_p chain (shooting.hpp), at the model's values, with noise levels sigma_q, sigma_qd:
 //   F = sum_k S_k^T W S_k,  Cov = (F_tt - F_tx F_xx^-1 F_xt)^-1.
-// Velocity limits: the coefficients fix the shape of the torques; their amplitude (1 = the joint
-// with the largest normalised peak at its torque bound) is the largest in (0, 1] whose simulated
-// qd stays within the limits at every sample, found by bisection with cheap simulations without
-// sensitivities. So every point the optimiser sees is feasible. (Treated as inequality constraints
-// for COBYLA instead, the velocity limits, maxima over a whole simulated motion, left it stranded
-// on infeasible points.)
+// Or A-optimality (`criterion`): the log of the trace of the relative covariance.
+// Velocity limits, along the predicted trajectory: the coefficients fix the shape of the torques;
+// their amplitude (1 = the joint with the largest normalised peak at its torque bound) is the
+// largest in (0, 1] whose simulated qd stays within the limits (less 0.1 %) at every sample,
+// found by safeguarded regula falsi (Illinois) on the peak velocity with cheap simulations without
+// sensitivities (3-5 per design, to 1e-6). So every point the optimiser sees is feasible, the
+// designs use the velocity range to the full, and the criterion is continuous in the
+// coefficients. (Treated as inequality constraints for COBYLA instead, the velocity limits,
+// maxima over a whole simulated motion, left it stranded on infeasible points.)
 //
-// Optimiser: NLopt's BOBYQA (derivative-free, bounded: the criterion is a whole simulation with
-// sensitivities, whose gradient would need second-order ones), run to convergence or its
-// evaluation budget from several starts (the sum-of-sines baseline and seeded random ones); the
-// best optimum wins. The result is compared with the plain sum-of-sines input of the same bounds
-// (equal amplitudes at every harmonic, Schroeder phases, at the largest amplitude within the
-// velocity limits).
+// Optimiser: NLopt's BOBYQA (derivative-free, bounded), from several starts (the sum-of-sines
+// baseline and seeded random ones), each run to convergence or its evaluation budget (and an
+// optional wall-clock budget); the best optimum wins. Why derivative-free: the criterion's
+// gradient in the coefficients needs the derivatives of the sensitivities, i.e. second-order
+// ones the step does not provide; by differences it costs one simulation with sensitivities per
+// coefficient (19 for 18 coefficients) per gradient, while BOBYQA's quadratic model advances on
+// about one per iteration. The result is compared with the plain sum-of-sines input of the same
+// bounds (equal amplitudes at every harmonic, Schroeder phases, at the largest amplitude within
+// the velocity limits).
 #pragma once
 
 #include "armopt/dynamics/model.hpp"
@@ -40,6 +46,13 @@
 
 namespace armopt::identification {
 
+// D-optimal: log det of the relative covariance (the volume of the confidence ellipsoid; invariant
+// to the parameters' units). A-optimal: log of its trace, the sum of the relative variances, which
+// the worst-determined parameter dominates.
+enum class ExcitationCriterion { LogDet, Trace };
+// "d" / "log-det", "a" / "trace"; throws otherwise.
+ExcitationCriterion excitationCriterionFromString(const std::string& name);
+
 struct ExcitationOptions {
   double duration = 10.0;  // s
   double rate = 100.0;     // Hz: the input is held between samples at this rate
@@ -50,11 +63,19 @@ struct ExcitationOptions {
   Eigen::VectorXd x0;  // the experiment's initial state; empty: restState(model)
   int harmonics = 3;
   double base_frequency = 0.0;  // f0 (Hz); 0: 1 / duration
-  int starts = 3;
-  // Criterion evaluations per start; each is a simulation with sensitivities (~50 ms for 10 s at
-  // 100 Hz on the 3-link arm) plus ~7 without (the amplitude bisection): the default design of a
-  // 10 s experiment takes ~20 s.
-  int max_evaluations = 100;
+  // Local optimisations (the sum-of-sines input, then seeded random coefficients). Four: on the
+  // default arm the random starts' optima differ by ~1 in log det, so a few are worth their cost.
+  int starts = 4;
+  // Criterion evaluations per start; each is a simulation with sensitivities (~15 ms for 10 s at
+  // 100 Hz on the 3-link arm) plus 3-5 without (the amplitude within the velocity limits). BOBYQA
+  // converges in ~150-250 evaluations on 18 coefficients (3 harmonics x 2 x 3 joints).
+  int max_evaluations = 250;
+  // Wall-clock budget of the whole design (s), shared by the starts still to run; 0: none, so that
+  // a design is reproducible for a seed whatever the machine's load (the evaluation budget above
+  // bounds it: the default design of a 10 s experiment takes ~10-15 s of CPU). For a long
+  // experiment or many harmonics.
+  double max_seconds = 0.0;
+  ExcitationCriterion criterion = ExcitationCriterion::LogDet;
   // Noise levels the experiment will have (rad, rad/s); sigma_qd = 0: angles only.
   double sigma_q = 1e-3;
   double sigma_qd = 0.0;

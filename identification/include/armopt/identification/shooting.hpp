@@ -13,10 +13,12 @@
 // Sensitivities: S_k = dx(t_k)/d(x0, theta) (nx x (nx + nf)) by the chain rule through the steps,
 //   S <- Phi_x S + [0, Phi_p dp/dtheta],  S_0 = [I 0],
 // with the step's exact Jacobians (DerivativeMethod::Jet: forward-mode Jets through the RNEA and
-// the inverse-dynamics identity, ~15 us per RK4 step on the 3-link arm). Exact derivatives make the
-// Gauss-Newton steps and the covariance exact to rounding, and they cost about half of what
-// central differences through the RK4 step would (2 RK4 steps per column of (x, u, p)); see
-// bench/bench_identification.cpp.
+// the inverse-dynamics identity), the default: exact derivatives make the Gauss-Newton steps and
+// the covariance exact to rounding, and they are the cheaper source as measured by
+// BM_IdentSensitivitiesJet / BM_IdentSensitivitiesCentral (bench/bench_identification.cpp; 3-link
+// arm, 5000 steps with d/d(x0, 4 parameters)): ~15 us per RK4 step against ~51 us for central
+// differences through the step (2 RK4 steps per column of (x, u, p)). Either can be chosen
+// (EstimatorOptions::derivatives).
 #pragma once
 
 #include "armopt/dynamics/step.hpp"

@@ -2,6 +2,7 @@
 // Ipopt back end: the transcription as an Ipopt::TNLP (exact sparse Jacobian; exact or
 // limited-memory Hessian), solved with MUMPS.
 
+#include <limits>
 #include <map>
 #include <string>
 
@@ -11,6 +12,23 @@
 #include "armopt/optimal_control/transcription.hpp"
 
 namespace armopt::optimal_control {
+
+/// Settings of a primal-dual warm start (solve_ipopt with Duals). The point given is an earlier
+/// optimum of the same NLP, so nothing must move it: Ipopt's cold defaults (bound_push and
+/// mult_bound_push 1e-3, mu_init 0.1) would first push every active bound 1e-3 inwards and
+/// restart the barrier far from the solution, costing dozens of iterations to come back.
+struct WarmStartOptions {
+  /// warm_start_bound_push / _bound_frac and the slack ones: how far a variable at a bound is
+  /// moved inside (absolute / relative). 1e-9: less than Ipopt's bound relaxation
+  /// (bound_relax_factor 1e-8) and than tol, so an active bound stays active.
+  double bound_push = 1e-9;
+  /// warm_start_mult_bound_push: least value of a bound multiplier. 1e-9: a multiplier of an
+  /// inactive bound at the optimum is ~ mu / slack, far below 1e-3.
+  double mult_bound_push = 1e-9;
+  /// mu_init when Duals::barrier is unknown (NaN): the barrier a tol = 1e-8 solve ends with is
+  /// of that order; a larger one (Ipopt's 0.1) re-centres the iterate away from the optimum.
+  double mu_init = 1e-9;
+};
 
 struct IpoptOptions {
   double tol = 1e-8;
@@ -25,12 +43,29 @@ struct IpoptOptions {
   std::map<std::string, std::string> string_options;
   std::map<std::string, double> numeric_options;
   std::map<std::string, int> integer_options;
+  /// Used only when solve_ipopt is given Duals (overridden by the maps above).
+  WarmStartOptions warm_start;
+};
+
+/// The multipliers of an earlier solve of the same NLP (same transcription, mesh and variable
+/// layout), as Result gives them: lambda per constraint, z_lower / z_upper per variable (Ipopt's
+/// convention, both >= 0), and the barrier parameter mu that solve ended with (NaN: unknown).
+struct Duals {
+  Eigen::VectorXd lambda, z_lower, z_upper;
+  double barrier = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Solves from z0 (e.g. transcription.initial_guess()). Never throws for a failed solve: the
 /// status says what happened. Throws std::invalid_argument for a z0 of the wrong size or an
 /// unknown option value.
 Result solve_ipopt(const Transcription& transcription, const Eigen::VectorXd& z0,
+                   const IpoptOptions& options = {});
+
+/// Primal-dual warm start from z0 and the multipliers of an earlier solve (Ipopt's
+/// warm_start_init_point with options.warm_start): from an optimum it converges in a few
+/// iterations to the same point. Throws std::invalid_argument when the sizes do not match the
+/// transcription (a dual vector belongs to one mesh and layout only).
+Result solve_ipopt(const Transcription& transcription, const Eigen::VectorXd& z0, const Duals& duals,
                    const IpoptOptions& options = {});
 
 }  // namespace armopt::optimal_control

@@ -1,6 +1,7 @@
 #pragma once
 // The outcome of a solve, common to the Ipopt and NLopt back ends (see design.md, "Summary JSON").
 
+#include <limits>
 #include <string>
 
 #include <Eigen/Core>
@@ -24,6 +25,13 @@ struct Result {
   int iterations = 0;
   /// Wall time of the whole solve (set-up included).
   double solve_seconds = 0.0;
+  /// Of solve_seconds: wall time inside the function callbacks (cost, its gradient,
+  /// constraints, Jacobian and, for Ipopt, Hessian values), i.e. the transcription and the
+  /// dynamics; and the back end's own work while optimizing (Ipopt: the rest of its
+  /// OptimizeTNLP call: linear solver, line search, bookkeeping; NLopt: its algorithm).
+  /// solve_seconds - function_seconds - solver_seconds is set-up and result assembly.
+  double function_seconds = 0.0;
+  double solver_seconds = 0.0;
   double duration = 0.0;    // T
   Trajectory trajectory;    // all nodes, with times
   double max_defect = 0.0;  // largest |defect|, unscaled (state units)
@@ -33,9 +41,11 @@ struct Result {
   /// How second derivatives were obtained: "exact", "exact cost; dynamics second derivatives by
   /// central differences of the jacobian", "limited-memory" (BFGS), or "none".
   std::string hessian;
-  // The solution and its multipliers (for a warm start): z, lambda (per constraint) and the
-  // bound multipliers z_lower, z_upper (Ipopt only; NLopt leaves them empty).
+  // The solution and its multipliers (for a warm start, see solve_ipopt with Duals): z, lambda
+  // (per constraint) and the bound multipliers z_lower, z_upper (Ipopt only; NLopt leaves them
+  // empty), and Ipopt's final barrier parameter (NaN for NLopt).
   Eigen::VectorXd z, lambda, z_lower, z_upper;
+  double barrier = std::numeric_limits<double>::quiet_NaN();
 };
 
 }  // namespace armopt::optimal_control

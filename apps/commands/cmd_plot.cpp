@@ -1,0 +1,80 @@
+// `armopt plot --traj traj.csv [--model M] --out DIR [--json]`
+//
+// Pictures of a trajectory CSV (columns t, q1..qn, qd1..qdn, u1..un, optional node, found by name):
+// DIR/trajectory.png (q, qd and u against time, every row in time order, knots and midpoints
+// marked), DIR/arm.gif (the arm in 3-D, real-time playback) and DIR/filmstrip.png (a few poses side
+// by side). Drawn by gnuplot (Debian package gnuplot-nox); all three are written or none.
+#include "armopt/app/command.hpp"
+#include "armopt/app/plot.hpp"
+#include "armopt/dynamics/model.hpp"
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <string>
+
+namespace {
+
+namespace ad = armopt::dynamics;
+
+struct PlotCliOptions {
+  std::string traj;
+  std::string model;
+  std::string out;
+};
+
+int runPlot(const PlotCliOptions& o, const armopt::app::GlobalOptions& global) {
+  // The trajectory CSV does not name its model: without --model it is the default arm.
+  const ad::Model model = o.model.empty() ? ad::defaultArm() : ad::loadModel(o.model);
+  const armopt::app::PlotData data = armopt::app::readPlotData(o.traj, model.nq());
+  const armopt::app::PlotResult r = armopt::app::plotTrajectory(model, data, o.out);
+  const double span = data.t[data.rows() - 1] - data.t[0];
+  if (global.json) {
+    armopt::app::printJson({{"files", r.files},
+                            {"rows", data.rows()},
+                            {"knots", r.knots},
+                            {"midpoints", r.midpoints},
+                            {"duration", span},
+                            {"frames", r.frames},
+                            {"frame_seconds", r.frame_seconds}});
+    return 0;
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "%s: %d rows (%d knots, %d midpoints), %.6g s, model %s (%d joints)\n",
+                o.traj.c_str(), data.rows(), r.knots, r.midpoints, span, model.name.c_str(), model.nq());
+  std::cout << buf;
+  std::cout << "wrote " << r.files[0] << " (q, qd, u against time)\n";
+  std::snprintf(buf, sizeof buf, " (%d frames, one every %.3g s of trajectory time, played in real time)\n", r.frames,
+                r.frame_seconds);
+  std::cout << "wrote " << r.files[1] << buf;
+  std::cout << "wrote " << r.files[2] << " (snapshots of the arm)" << std::endl;
+  return 0;
+}
+
+std::function<int()> setupPlot(CLI::App& parent, armopt::app::GlobalOptions& global) {
+  auto o = std::make_shared<PlotCliOptions>();
+  CLI::App* sub = parent.add_subcommand(
+      "plot", "Pictures of a trajectory: q, qd, u against time (PNG), the arm in 3-D (GIF) and a filmstrip (PNG)");
+  sub->add_option("--traj", o->traj,
+                  "trajectory CSV (columns t, q1..qn, qd1..qdn, u1..un, optional node), e.g. from armopt optimize")
+      ->required()
+      ->type_name("traj.csv");
+  sub->add_option("--model", o->model, "model file (JSON) the trajectory belongs to; default: the default arm")
+      ->type_name("M.json");
+  sub->add_option("--out", o->out,
+                  "output directory (created if missing; its parent must exist): trajectory.png, arm.gif, "
+                  "filmstrip.png, written all or none")
+      ->required()
+      ->type_name("DIR");
+  armopt::app::addJsonFlag(*sub, global);
+  sub->footer(
+      "The animation shows the arm every 0.04 s of trajectory time (25 frames per second; longer delays for "
+      "trajectories over a minute), q interpolated by cubic Hermite between rows with qd as the slope, which on "
+      "a Hermite-Simpson trajectory is the transcription's own cubic. Needs gnuplot (Debian package gnuplot-nox; "
+      "ARMOPT_GNUPLOT overrides the executable).\n");
+  return [o, &global] { return runPlot(*o, global); };
+}
+
+}  // namespace
+
+ARMOPT_REGISTER_COMMAND("plot", setupPlot);

@@ -1,0 +1,82 @@
+// Pictures of a trajectory (`armopt plot`): a PNG of q, qd and u against time, a GIF animation of
+// the arm in 3-D and a filmstrip PNG of a few poses side by side, drawn by gnuplot.
+//
+// gnuplot (Debian package gnuplot-nox, installed by scripts/install-deps) renders the pictures in a
+// temporary directory; they are moved into the output directory only when every one of them has
+// been made, so a failure leaves nothing behind. ARMOPT_PLOT_KEEP=1 keeps that directory (its
+// gnuplot scripts and data, to tweak a picture by hand) and names it on stderr.
+#pragma once
+
+#include "armopt/dynamics/data.hpp"
+#include "armopt/dynamics/model.hpp"
+
+#include <Eigen/Core>
+
+#include <string>
+#include <vector>
+
+namespace armopt::app {
+
+// A trajectory as drawn: every row of the CSV (knots and Hermite-Simpson midpoints) in time order.
+struct PlotData {
+  std::string source;         // file name, for titles and messages
+  Eigen::VectorXd t;          // rows
+  Eigen::MatrixXd q, qd, u;   // rows x joints
+  std::vector<int> node;      // per row: 0 knot, 1 midpoint (all 0 without a `node` column)
+  int joints() const { return static_cast<int>(q.cols()); }
+  int rows() const { return static_cast<int>(t.size()); }
+};
+
+// Reads t, q1..qn, qd1..qdn, u1..un and the optional node column by name with the shared CSV
+// reader (dynamics::readCsv). Throws std::invalid_argument naming the file and the column or line
+// for a missing column, times that do not increase, a node that is neither 0 nor 1, fewer than two
+// rows, or a column q<n+1> (the trajectory belongs to a bigger model than `joints`).
+PlotData readPlotData(const std::string& path, int joints);
+
+// q at time t (clamped to the table's span): cubic Hermite interpolation between consecutive rows,
+// with qd as the slope. On a Hermite-Simpson trajectory this is exactly the transcription's cubic
+// state on each half interval (the midpoint's q and qd lie on that cubic by the collocation
+// conditions); on a trapezoidal one it is a smooth curve through every row.
+Eigen::VectorXd interpolateQ(const PlotData& data, double t);
+
+// The arm at one pose, in the world frame, from armopt::dynamics::forwardKinematics.
+struct ArmPose {
+  std::vector<Eigen::Vector3d> skeleton;          // joint 1, ..., joint n, tip of link n
+  std::vector<Eigen::Matrix<double, 3, 8>> boxes;  // corners of each link's prism, corner k at
+                                                    // offsets (+-dx, +-dy, +-dz)/2 by bits 0, 1, 2 of k
+};
+ArmPose armPose(const dynamics::Model& model, dynamics::Data& data, const Eigen::VectorXd& q);
+
+// A box holding every point of the arm in every configuration (the prisms and the tip), from the
+// model alone: the axes of the animation are fixed from it. Joint 1 turns about a fixed line, so
+// the arm lies in a cylinder about that line: link 1 and joint 2 at fixed distances from it, the
+// rest within the summed link lengths beyond joint 2.
+struct ArmBounds {
+  Eigen::Vector3d lo, hi;
+};
+ArmBounds armBounds(const dynamics::Model& model);
+
+struct PlotOptions {
+  int gif_delay_cs = 4;      // GIF frame delay in 1/100 s: 4 = 25 frames per second of trajectory time
+  int max_frames = 1500;     // longer trajectories get a longer delay (still real time)
+  double hold_end = 0.5;     // seconds the last pose is held before the GIF loops
+  int snapshots = 6;         // poses in the filmstrip
+  std::string gnuplot;       // the gnuplot executable; empty: $ARMOPT_GNUPLOT, else gnuplot on $PATH
+};
+
+struct PlotResult {
+  std::vector<std::string> files;  // written, in the output directory
+  int frames = 0;                  // distinct poses in the GIF
+  double frame_seconds = 0.0;      // trajectory time between frames
+  int knots = 0, midpoints = 0;
+};
+
+// The gnuplot executable, or std::runtime_error naming the Debian package to install.
+std::string findGnuplot(const std::string& hint = "");
+
+// Writes out_dir/trajectory.png, out_dir/arm.gif and out_dir/filmstrip.png. out_dir is created
+// when missing (its parent must exist), and only once gnuplot has made all three pictures.
+PlotResult plotTrajectory(const dynamics::Model& model, const PlotData& data, const std::string& out_dir,
+                          const PlotOptions& options = {});
+
+}  // namespace armopt::app
