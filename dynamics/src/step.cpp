@@ -7,8 +7,6 @@
 
 #include <ceres/jet.h>
 
-#include <Eigen/Cholesky>
-
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -79,6 +77,42 @@ struct Evaluator {
   }
 };
 
+// M = L L^T, Linv = L^-1 and Minv = L^-T L^-1 for a symmetric positive definite M (only its
+// lower triangle is read). Plain loops: at an arm's few joints they cost a fraction of Eigen's
+// dynamic-size LLT and triangular-solve kernels, and they work for any n.
+void invertSpd(const Eigen::MatrixXd& M, Eigen::MatrixXd& Linv, Eigen::MatrixXd& Minv) {
+  const Eigen::Index n = M.rows();
+  Eigen::MatrixXd& L = Minv;  // the factor lives in Minv's lower triangle until the last step
+  for (Eigen::Index j = 0; j < n; ++j) {
+    double d = M(j, j);
+    for (Eigen::Index k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    L(j, j) = std::sqrt(d);
+    const double inv = 1.0 / L(j, j);
+    Linv(j, j) = inv;
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      double a = M(i, j);
+      for (Eigen::Index k = 0; k < j; ++k) a -= L(i, k) * L(j, k);
+      L(i, j) = a * inv;
+    }
+  }
+  // Linv by forward substitution, column by column.
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j + 1; i < n; ++i) {
+      double a = 0.0;
+      for (Eigen::Index k = j; k < i; ++k) a -= L(i, k) * Linv(k, j);
+      Linv(i, j) = a * Linv(i, i);
+    }
+  // Minv(i, j) = sum over k >= max(i, j) of Linv(k, i) Linv(k, j): reads Linv only, so it may
+  // overwrite L.
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = j; i < n; ++i) {
+      double a = 0.0;
+      for (Eigen::Index k = i; k < n; ++k) a += Linv(k, i) * Linv(k, j);
+      Minv(i, j) = a;
+      Minv(j, i) = a;
+    }
+}
+
 }  // namespace
 
 struct DifferentiableStep::Workspace {
@@ -88,9 +122,10 @@ struct DifferentiableStep::Workspace {
   Eigen::VectorXd z0;           // (x, u, p) at the evaluation point
   Eigen::VectorXd fa, fb;
   Eigen::MatrixXd D;            // nx x nz: columns of d(output)/dz
-  // Exact method: mass matrix, its factorization, dtau/dz, and the RK4 chain rule.
-  Eigen::MatrixXd M, Minv, dtau;
-  Eigen::LLT<Eigen::MatrixXd> llt;
+  // Exact method: mass matrix, its Cholesky factor's inverse, M^-1, and the RK4 chain rule.
+  Eigen::MatrixXd M, Linv, Minv;
+  // Whether jet.data holds the current p with no derivative lanes (the exact method's usual case).
+  bool jet_parameters_current = false;
   Eigen::MatrixXd Fz, K1, K2, K3, K4, X;
   Eigen::VectorXd xs, xv, k1, k2, k3, k4;
   Eigen::VectorXd zero_qdd;  // n zeros: the bias b(q, qd) is the RNEA at qdd = 0
@@ -117,10 +152,8 @@ DifferentiableStep::DifferentiableStep(const Model& model, const StepOptions& op
   w.z0 = Eigen::VectorXd::Zero(nz);
   w.fa = w.fb = w.xs = w.xv = w.k1 = w.k2 = w.k3 = w.k4 = Eigen::VectorXd::Zero(nx());
   w.D = w.Fz = w.K1 = w.K2 = w.K3 = w.K4 = w.X = Eigen::MatrixXd::Zero(nx(), nz);
-  w.M = w.Minv = Eigen::MatrixXd::Zero(nq_, nq_);
+  w.M = w.Linv = w.Minv = Eigen::MatrixXd::Zero(nq_, nq_);
   w.zero_qdd = Eigen::VectorXd::Zero(nq_);
-  w.dtau = Eigen::MatrixXd::Zero(nq_, nz);
-  w.llt = Eigen::LLT<Eigen::MatrixXd>(nq_);
   setParameters(p_);
 }
 
@@ -142,6 +175,7 @@ void DifferentiableStep::setParameters(const Eigen::Ref<const Eigen::VectorXd>& 
   p_ = p;
   ws_->plain.p = p_;
   ws_->plain.applyParameters(*model_);
+  ws_->jet_parameters_current = false;
 }
 
 double DifferentiableStep::differenceStep(double z, DerivativeMethod method) {
@@ -187,24 +221,30 @@ void DifferentiableStep::exactContinuous(const Eigen::Ref<const Eigen::VectorXd>
                                          Eigen::VectorXd& value, Eigen::MatrixXd& Dz) {
   const int n = nq_, nx_ = nx(), nu_ = nu(), np_ = np();
   auto& w = *ws_;
-  // Joint-space inertia, its factorization and inverse.
+  // Joint-space inertia and its inverse.
   auto& e = w.plain;
   massMatrix(*model_, e.data, x.head(n), w.M);
-  w.llt.compute(w.M);
-  w.Minv.setIdentity();
-  w.llt.solveInPlace(w.Minv);
+  invertSpd(w.M, w.Linv, w.Minv);
   // The value: on the reduced path qdd = M^-1 (u - b(q, qd)) with the bias b from one RNEA at
-  // qdd = 0 (the same accelerations as aba, from the factorization needed anyway); on the
-  // constraint path, by the constraint formulation.
+  // qdd = 0 (the same accelerations as aba, from the inverse needed anyway); on the constraint
+  // path, by the constraint formulation.
   value.head(n) = x.tail(n);
   if (options_.path == DynamicsPath::Reduced) {
     inverseDynamics(*model_, e.data, x.head(n), x.tail(n), w.zero_qdd);
-    value.tail(n) = u - e.data.tau;
-    w.llt.solveInPlace(value.tail(n));
+    for (int r = 0; r < n; ++r) {
+      double acc = 0.0;
+      for (int k = 0; k < n; ++k) acc += w.Minv(r, k) * (u[k] - e.data.tau[k]);
+      value[n + r] = acc;
+    }
   } else {
     value.tail(n) = constraintDynamics(*model_, e.data, x.head(n), x.tail(n), u);
   }
-  // dtau_ID/dz for z in (q, qd[, p]) by Jets through the RNEA at the solution's qdd.
+  // f = (qd, qdd): dqd/dqd = I; dqdd/du = M^-1; dqdd/dz = -M^-1 dtau/dz for z in (q, qd[, p]),
+  // dtau/dz by Jets through the RNEA at the solution's qdd (passed as doubles: a constant).
+  Dz.setZero();
+  for (int r = 0; r < n; ++r) Dz(r, n + r) = 1.0;
+  for (int c = 0; c < nu_; ++c)
+    for (int r = 0; r < n; ++r) Dz(n + r, nx_ + c) = w.Minv(r, c);
   auto& j = w.jet;
   const int lanes_total = nx_ + (with_p ? np_ : 0);
   for (int c0 = 0; c0 < lanes_total; c0 += kJetLanes) {
@@ -216,22 +256,23 @@ void DifferentiableStep::exactContinuous(const Eigen::Ref<const Eigen::VectorXd>
       return v;
     };
     for (int k = 0; k < nx_; ++k) j.x[k] = seed(k, x[k]);
-    for (int k = 0; k < np_; ++k) j.p[k] = with_p ? seed(nx_ + k, p_[k]) : Jet(p_[k]);
-    for (int k = 0; k < n; ++k) j.xs[k] = Jet(value[n + k]);  // qdd, a constant
-    j.applyParameters(*model_);
-    inverseDynamics(*model_, j.data, j.x.head(n), j.x.tail(n), j.xs.head(n));
+    // Masses and inertias as Jets: recomputed only when they carry lanes or p has changed.
+    if (with_p || !w.jet_parameters_current) {
+      for (int k = 0; k < np_; ++k) j.p[k] = with_p ? seed(nx_ + k, p_[k]) : Jet(p_[k]);
+      j.applyParameters(*model_);
+      w.jet_parameters_current = !with_p;
+    }
+    inverseDynamics(*model_, j.data, j.x.head(n), j.x.tail(n), value.tail(n));
     for (int l = 0; l < lanes; ++l) {
       const int lane = c0 + l;
       const int col = lane < nx_ ? lane : nu_ + lane;  // skip the u columns of z
-      for (int r = 0; r < n; ++r) w.dtau(r, col) = j.data.tau[r].v[l];
+      for (int r = 0; r < n; ++r) {
+        double acc = 0.0;
+        for (int k = 0; k < n; ++k) acc -= w.Minv(r, k) * j.data.tau[k].v[l];
+        Dz(n + r, col) = acc;
+      }
     }
   }
-  // f = (qd, qdd): dqd/dqd = I; dqdd/du = M^-1; dqdd/dz = -M^-1 dtau/dz otherwise.
-  Dz.setZero();
-  Dz.block(0, n, n, n).setIdentity();
-  Dz.block(n, 0, n, nx_).noalias() = -w.Minv * w.dtau.leftCols(nx_);
-  Dz.block(n, nx_, n, nu_) = w.Minv;
-  if (with_p) Dz.block(n, nx_ + nu_, n, np_).noalias() = -w.Minv * w.dtau.rightCols(np_);
 }
 
 void DifferentiableStep::derivatives(Output output, const Eigen::Ref<const Eigen::VectorXd>& x,
@@ -254,10 +295,20 @@ void DifferentiableStep::derivatives(Output output, const Eigen::Ref<const Eigen
     // RK4 by the chain rule through its stages: K_j = f_x(x_j) X_j + [0, f_u, f_p](x_j),
     // X_1 = E, X_2 = E + h/2 K_1, X_3 = E + h/2 K_2, X_4 = E + h K_3, with E = dx/dz = [I 0 0];
     // dPhi/dz = E + h/6 (K_1 + 2 K_2 + 2 K_3 + K_4).
+    // The products by plain loops that use the structure of f = (qd, qdd): the qd rows of Fz are
+    // [0 I 0 0], so K's top rows are X's qd rows (Eigen's dynamic-size GEMM took ~3k instructions
+    // per stage for these few-row products).
     auto stage = [&](const Eigen::VectorXd& xs, Eigen::VectorXd& k, Eigen::MatrixXd& K) {
       exactContinuous(xs, u, with_p, k, w.Fz);
-      K.noalias() = w.Fz.leftCols(nx_) * w.X;
-      K.rightCols(K.cols() - nx_) += w.Fz.rightCols(K.cols() - nx_);
+      const int n = nq_;
+      for (Eigen::Index c = 0; c < K.cols(); ++c) {
+        for (int r = 0; r < n; ++r) K(r, c) = w.X(n + r, c);
+        for (int r = n; r < nx_; ++r) {
+          double a = c >= nx_ ? w.Fz(r, c) : 0.0;
+          for (int i = 0; i < nx_; ++i) a += w.Fz(r, i) * w.X(i, c);
+          K(r, c) = a;
+        }
+      }
     };
     auto setX = [&](double factor, const Eigen::MatrixXd* K) {
       if (K)
@@ -295,6 +346,7 @@ void DifferentiableStep::derivatives(Output output, const Eigen::Ref<const Eigen
 
   if (options_.method == DerivativeMethod::JetDirect) {
     auto& e = w.jet;
+    w.jet_parameters_current = false;  // evaluate() seeds p lanes into the same Jet workspace
     for (int c0 = 0; c0 < count; c0 += kJetLanes) {
       const int lanes = std::min(kJetLanes, count - c0);
       for (int k = 0; k < z0.size(); ++k) {

@@ -41,6 +41,22 @@ DataTpl<S>::DataTpl(const Model& model) : n(model.nq()) {
   resetParameters(model, *this);
 }
 
+namespace detail {
+// Flattened: for ceres::Jet scalars GCC otherwise leaves the Eigen kernels of every Jet operation
+// out of line. Separate from setParameters so that its error paths are not inlined too.
+template <class S>
+[[gnu::flatten]] void assignParameters(const Model& model, DataTpl<S>& data,
+                                       const Eigen::Matrix<S, Eigen::Dynamic, 1>& densities,
+                                       const Eigen::Matrix<S, Eigen::Dynamic, 1>& friction) {
+  for (int i = 0; i < data.n; ++i) {
+    const Link& l = model.links[i];
+    data.mass[i] = densities[i] * l.volume();
+    data.inertia[i] = data.mass[i] * l.unitInertia().template cast<S>();
+    data.friction[i] = friction.size() == 1 ? friction[0] : friction[i];
+  }
+}
+}  // namespace detail
+
 template <class S>
 void setParameters(const Model& model, DataTpl<S>& data, const Eigen::Matrix<S, Eigen::Dynamic, 1>& densities,
                    const Eigen::Matrix<S, Eigen::Dynamic, 1>& friction) {
@@ -51,12 +67,7 @@ void setParameters(const Model& model, DataTpl<S>& data, const Eigen::Matrix<S, 
   if (friction.size() != 1 && friction.size() != n)
     throw std::invalid_argument("setParameters: friction needs 1 or " + std::to_string(n) + " entries, got " +
                                 std::to_string(friction.size()));
-  for (int i = 0; i < n; ++i) {
-    const Link& l = model.links[i];
-    data.mass[i] = densities[i] * l.volume();
-    data.inertia[i] = data.mass[i] * l.unitInertia().template cast<S>();
-    data.friction[i] = friction.size() == 1 ? friction[0] : friction[i];
-  }
+  detail::assignParameters(model, data, densities, friction);
 }
 
 template <class S>

@@ -28,10 +28,12 @@ template <class S, class VecQ, class VecV>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                        const Eigen::MatrixBase<VecV>& qd);
 
-// World placements for the world-frame recursions (ABA, CRBA): data.rot, R_in_parent,
-// o_in_parent, R_in0, o_in0, the world motion subspaces S_i = [z_i; j_i x z_i] (about the world
-// origin, z_i the joint axis and j_i the joint location in the world) in data.acc[i], and the
+// World placements for the world-frame recursions (ABA, CRBA): data.rot, o_in_parent, R_in0,
+// o_in0 and the world motion subspaces S_i = [z_i; j_i x z_i] (about the world origin, z_i the
+// joint axis and j_i the joint location in the world) in data.acc[i]; ...AndInertias adds the
 // links' spatial inertias about the world origin [Jw - m c^c^, m c^; -m c^, m 1] in data.IA[i].
+template <class S, class VecQ>
+void worldPlacements(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
 template <class S, class VecQ>
 void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
 
@@ -41,9 +43,6 @@ template <class S>
 Eigen::Matrix<S, 3, 1> jointPosition(const Model& model, const DataTpl<S>& data, int i);
 template <class S>
 Eigen::Matrix<S, 3, 1> bodyPoint(const DataTpl<S>& data, int i, const Eigen::Matrix<S, 3, 1>& p_in_i);
-
-// The corners of link i's prism in the world (8 columns), for drawing the arm.
-Eigen::Matrix<double, 3, 8> linkCorners(const Model& model, const Data& data, int i);
 
 }  // namespace armopt::dynamics
 

@@ -50,7 +50,7 @@ void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::Matrix
 }
 
 template <class S, class VecQ>
-void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+void worldPlacements(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
   using Vec3 = typename DataTpl<S>::Vec3;
   using Mat3 = typename DataTpl<S>::Mat3;
   for (int i = 0; i < data.n; ++i) {
@@ -74,6 +74,15 @@ void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eige
     auto& s = data.acc[i];
     s.template head<3>() = z;
     s.template tail<3>() = joint.cross(z);
+  }
+}
+
+template <class S, class VecQ>
+void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  using Vec3 = typename DataTpl<S>::Vec3;
+  using Mat3 = typename DataTpl<S>::Mat3;
+  worldPlacements(model, data, q);
+  for (int i = 0; i < data.n; ++i) {
     const S m = data.mass[i];
     const Vec3& c = data.o_in0[i];
     const Mat3& R0 = data.R_in0[i];

@@ -30,9 +30,12 @@ struct JointRotation {
   void set(const Eigen::Vector3d& k, const S& angle) {
     using std::cos;
     using std::sin;
+    // Both first, from a local copy (`angle` could alias the members written below), so that
+    // the compiler fuses them into one sincos call.
+    const S q = angle;
+    const S cq = cos(q), sn = sin(q);
+    c = cq;
     kind = kindOf(k);
-    c = cos(angle);
-    const S sn = sin(angle);
     switch (kind) {
       case 0:
         s = k.x() > 0 ? sn : S(-sn);
