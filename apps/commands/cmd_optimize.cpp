@@ -16,6 +16,7 @@
 #include <iostream>
 #include <optional>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "armopt/app/arm_optimal_control.hpp"
@@ -99,6 +100,19 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
               << "solve time: " << format("%.3f", rep.solve_seconds) << " s (functions "
               << format("%.3f", rep.function_seconds) << " s, solver " << format("%.3f", rep.solver_seconds)
               << " s)\n";
+    if (problem.has_load_limits()) {
+      for (int i = 0; i < problem.joints(); ++i) {
+        for (const auto& [name, limit, node_peak, replayed] :
+             {std::tuple{"|f", problem.joint_force_limit(i), rep.peak_joint_force(i), rep.replayed_peak_joint_force(i)},
+              std::tuple{"|r", problem.joint_torque_limit(i), rep.peak_joint_torque(i),
+                         rep.replayed_peak_joint_torque(i)}}) {
+          if (!std::isfinite(limit)) continue;
+          std::cout << "joint load " << name << i + 1 << "|: limit " << format("%.6g", limit) << ", peak at the nodes "
+                    << format("%.6g", node_peak) << ", along the replayed trajectory " << format("%.6g", replayed)
+                    << "\n";
+        }
+      }
+    }
     if (!rep.warm_start_note.empty()) std::cout << "warm start: " << rep.warm_start_note << "\n";
     if (a.starts > 1) std::cout << "best start: " << rep.start << " (" << rep.start_description << ")\n";
     std::cout.flush();
@@ -109,6 +123,18 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
               << a.out << (a.summary.empty() ? "" : " and the summary to " + a.summary) << " for inspection only"
               << std::endl;
     return 3;
+  }
+  // The NLP imposes load limits at the nodes only; between them the replayed loads may overshoot.
+  for (int i = 0; i < problem.joints(); ++i) {
+    for (const auto& [name, limit, replayed] :
+         {std::tuple{"|f", problem.joint_force_limit(i), rep.replayed_peak_joint_force(i)},
+          std::tuple{"|r", problem.joint_torque_limit(i), rep.replayed_peak_joint_torque(i)}}) {
+      if (std::isfinite(limit) && !(replayed <= limit * (1.0 + 1e-6)))
+        std::cerr << "armopt optimize: warning: joint load " << name << i + 1 << "| reaches "
+                  << format("%.6g", replayed) << " between the nodes (replayed), over its limit "
+                  << format("%.6g", limit) << " by " << format("%.2g", 100.0 * (replayed / limit - 1.0))
+                  << " % (add intervals)" << std::endl;
+    }
   }
   if (!(rep.local_error <= rep.tolerance)) {
     std::cerr << "armopt optimize: warning: local error " << format("%.3g", rep.local_error) << " exceeds "

@@ -12,6 +12,7 @@
 #include <numbers>
 #include <optional>
 #include <random>
+#include <span>
 #include <stdexcept>
 #include <string>
 
@@ -813,6 +814,47 @@ double resimulationError(const oc::Transcription& tr, const Eigen::VectorXd& z, 
   return std::isfinite(err) ? err : kInf;
 }
 
+PeakLoads replayedPeakLoads(const oc::Transcription& tr, const Eigen::VectorXd& z, const JointLoadConstraint& probe,
+                            int samples_per_interval, double rtol) {
+  if (samples_per_interval < 1) throw std::invalid_argument("replayedPeakLoads: samples_per_interval must be >= 1");
+  const int n = tr.nu();
+  PeakLoads peak{Eigen::VectorXd::Zero(n), Eigen::VectorXd::Zero(n)};
+  dynamics::Dopri5 integrator(tr.nx(), error_integrator_options(rtol));
+  const Eigen::VectorXd times = tr.node_times(z);
+  const auto& f = tr.dynamics();
+  Eigen::VectorXd x(tr.nx()), u(tr.nu()), us(tr.nu()), fn(n), rn(n);
+  std::vector<double> outputs(static_cast<std::size_t>(samples_per_interval) + 1);
+  for (int k = 0; k < tr.intervals(); ++k) {
+    const double t0 = times(tr.knot_node(k)), t1 = times(tr.knot_node(k + 1)), h = t1 - t0;
+    for (int s = 0; s <= samples_per_interval; ++s)
+      outputs[static_cast<std::size_t>(s)] = s == samples_per_interval ? t1 : t0 + h * s / samples_per_interval;
+    x = z.segment(tr.state_index(tr.knot_node(k)), tr.nx());
+    auto rhs = [&](double t, const Eigen::VectorXd& xx, Eigen::VectorXd& xdot) {
+      tr.control(z, k, (t - t0) / h, u);
+      f.eval(xx, u, xdot);
+    };
+    auto observe = [&](double t, const Eigen::VectorXd& xt) {
+      tr.control(z, k, (t - t0) / h, us);  // its own buffer: rhs's u may be mid-step
+      probe.loadNorms(xt, us, fn, rn);
+      peak.force = peak.force.cwiseMax(fn);
+      peak.torque = peak.torque.cwiseMax(rn);
+    };
+    try {
+      integrator.integrate(rhs, t0, t1, x, std::span<const double>(outputs), observe);
+    } catch (const dynamics::IntegrationError&) {
+      peak.force.setConstant(kInf);
+      peak.torque.setConstant(kInf);
+      return peak;
+    }
+  }
+  // A non-finite state gives NaN norms, which cwiseMax may drop: say so as +inf.
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(peak.force(i))) peak.force(i) = kInf;
+    if (!std::isfinite(peak.torque(i))) peak.torque(i) = kInf;
+  }
+  return peak;
+}
+
 // ============================== trajectory files ==============================
 
 void writeTrajectory(const std::string& path, const oc::Trajectory& tr, int n) {
@@ -1377,6 +1419,9 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
       rep.peak_joint_force = rep.peak_joint_force.cwiseMax(fn);
       rep.peak_joint_torque = rep.peak_joint_torque.cwiseMax(rn);
     }
+    const PeakLoads replayed = replayedPeakLoads(*tr, best.z, probe);
+    rep.replayed_peak_joint_force = replayed.force;
+    rep.replayed_peak_joint_torque = replayed.torque;
   }
   rep.peak_u = best.trajectory.u.cwiseAbs().rowwise().maxCoeff();
   if (best.hessian == "limited-memory" || best.hessian == "none" || problem.solver.name == "nlopt") {
@@ -1451,6 +1496,8 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   j["peak_u"] = vec(rep.peak_u);
   j["peak_joint_force"] = vec(rep.peak_joint_force);
   j["peak_joint_torque"] = vec(rep.peak_joint_torque);
+  j["replayed_peak_joint_force"] = vec(rep.replayed_peak_joint_force);
+  j["replayed_peak_joint_torque"] = vec(rep.replayed_peak_joint_torque);
   return j;
 }
 

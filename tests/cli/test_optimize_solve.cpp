@@ -144,6 +144,15 @@ TEST(Optimize, JointTorqueLimitIsActiveAndHolds) {
   EXPECT_GT(r.peak_joint_torque(1), limit * (1 - 1e-3));  // active
   EXPECT_GT(r.result.cost, free.result.cost);
   EXPECT_EQ(r.hessian, "exact cost and dynamics; exact joint-load constraint");
+  // Checked afterwards along the replayed trajectory (the NLP sees the nodes only): the replay
+  // starts at every knot, so its peak is at least the knots'; between the nodes the load may
+  // overshoot the limit the NLP imposes at the nodes only: on this coarse mesh (N = 20, local
+  // error 1e-2) by 1.0 %, on SU-1 refined to 1e-4 by 0.24 %. A broken replay is far off either way.
+  std::printf("  replayed peak |r_2| %.9g vs limit %.9g (nodes %.9g)\n", r.replayed_peak_joint_torque(1), limit,
+              r.peak_joint_torque(1));
+  EXPECT_GE(r.replayed_peak_joint_torque(1), limit * (1 - 1e-3));
+  EXPECT_LE(r.replayed_peak_joint_torque(1), limit * 1.02);
+  EXPECT_GE(r.replayed_peak_joint_force(0), r.peak_joint_force(0) * (1 - 1e-2));
 }
 
 TEST(Optimize, FreeFinalTimeAndPeakCost) {

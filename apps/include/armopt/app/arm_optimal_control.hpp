@@ -142,6 +142,17 @@ LocalError localError(const oc::Transcription& tr, const Eigen::VectorXd& z, dou
 /// knot); max-norm difference from the last knot. Infinity when the integration cannot finish.
 double resimulationError(const oc::Transcription& tr, const Eigen::VectorXd& z, double rtol = 1e-10);
 
+/// Peak reaction loads between the nodes: every interval is integrated from its first knot by the
+/// accurate integrator (rtol) under the transcription's control interpolant, as localError does,
+/// and sampled at `samples_per_interval` + 1 evenly spaced times (both ends included); at each
+/// sample |f_i| and |r_i| come from the constraint formulation (probe.loadNorms). Returns the
+/// largest per joint (n entries each). An interval whose integration fails gives +inf.
+struct PeakLoads {
+  Eigen::VectorXd force, torque;
+};
+PeakLoads replayedPeakLoads(const oc::Transcription& tr, const Eigen::VectorXd& z, const JointLoadConstraint& probe,
+                            int samples_per_interval = 16, double rtol = 1e-10);
+
 /// Trajectory CSV of `armopt optimize`: t, q1..qn, qd1..qdn, u1..un, node (written whole or not
 /// at all, 17 significant digits).
 void writeTrajectory(const std::string& path, const oc::Trajectory& trajectory, int joints);
@@ -238,6 +249,9 @@ struct OptimizeReport {
   std::string hessian;
   /// Largest |f_i|, |r_i| per joint over the nodes of the solution (N, N m).
   Eigen::VectorXd peak_joint_force, peak_joint_torque;
+  /// The same peaks along the replayed trajectory (replayedPeakLoads): what a load limit is checked
+  /// against afterwards, since the NLP imposes it at the nodes only.
+  Eigen::VectorXd replayed_peak_joint_force, replayed_peak_joint_torque;
   /// Peak |u_i| over the nodes.
   Eigen::VectorXd peak_u;
 };
