@@ -1,4 +1,5 @@
 #include "armopt/app/arm_optimal_control.hpp"
+#include "armopt/app/json.hpp"
 
 #include <algorithm>
 #include <array>
@@ -904,11 +905,6 @@ void writeDuals(const std::string& path, const std::string& method, const std::v
   const Eigen::Index n = r.z.size();
   if (r.lambda.size() != r.constraints || r.z_lower.size() != n || r.z_upper.size() != n)
     throw std::invalid_argument("writeDuals: the result has no multipliers (only Ipopt gives them)");
-  auto vec = [](const Eigen::VectorXd& v) {
-    json a = json::array();
-    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
-    return a;
-  };
   json j;
   j["format"] = "armopt duals 1";
   j["method"] = method;
@@ -919,11 +915,11 @@ void writeDuals(const std::string& path, const std::string& method, const std::v
   j["constraints"] = r.constraints;
   j["success"] = r.success;
   j["status"] = r.status;
-  j["barrier"] = std::isfinite(r.barrier) ? json(r.barrier) : json(nullptr);
-  j["z"] = vec(r.z);
-  j["lambda"] = vec(r.lambda);
-  j["z_lower"] = vec(r.z_lower);
-  j["z_upper"] = vec(r.z_upper);
+  j["barrier"] = jsonNumber(r.barrier);
+  j["z"] = jsonArray(r.z);
+  j["lambda"] = jsonArray(r.lambda);
+  j["z_lower"] = jsonArray(r.z_lower);
+  j["z_upper"] = jsonArray(r.z_upper);
   // nlohmann writes the shortest representation that reads back to the same double.
   dynamics::writeFileAtomically(path, j.dump() + "\n");
 }
@@ -1444,25 +1440,19 @@ OptimizeReport optimize(const ArmProblem& problem, const OptimizeOptions& option
 nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep) {
   using json = nlohmann::json;
   const oc::Result& r = rep.result;
-  auto num = [](double v) -> json { return std::isfinite(v) ? json(v) : json(nullptr); };
-  auto vec = [&](const Eigen::VectorXd& v) {
-    json a = json::array();
-    for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(num(v(i)));
-    return a;
-  };
   json j;
   j["status"] = r.status;
   j["success"] = r.success;
-  j["cost"] = num(r.cost);
-  j["duration"] = num(r.duration);
+  j["cost"] = jsonNumber(r.cost);
+  j["duration"] = jsonNumber(r.duration);
   j["intervals"] = rep.intervals;
   j["iterations"] = rep.iterations;
   j["solve_seconds"] = rep.solve_seconds;
   j["function_seconds"] = rep.function_seconds;
   j["solver_seconds"] = rep.solver_seconds;
-  j["max_defect"] = num(r.max_defect);
-  j["local_error"] = num(rep.local_error);
-  j["resimulation_error"] = num(rep.resimulation_error);
+  j["max_defect"] = jsonNumber(r.max_defect);
+  j["local_error"] = jsonNumber(rep.local_error);
+  j["resimulation_error"] = jsonNumber(rep.resimulation_error);
   j["variables"] = r.variables;
   j["constraints"] = r.constraints;
   // Details beyond design.md's list.
@@ -1471,7 +1461,7 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   j["solver"] = r.solver;
   j["solver_detail"] = r.detail;
   j["hessian"] = rep.hessian;
-  j["max_violation"] = num(r.max_violation);
+  j["max_violation"] = jsonNumber(r.max_violation);
   j["local_error_tolerance"] = rep.tolerance;
   j["local_error_tolerance_source"] = rep.tolerance_given ? "transcription.tolerance" : "default";
   j["tolerance_met"] = rep.tolerance_met;
@@ -1490,14 +1480,14 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   json h = json::array();
   for (const SolveRecord& s : rep.history)
     h.push_back({{"phase", s.phase}, {"intervals", s.intervals}, {"status", s.status}, {"success", s.success},
-                 {"cost", num(s.cost)}, {"iterations", s.iterations}, {"seconds", s.seconds},
-                 {"function_seconds", s.function_seconds}, {"local_error", num(s.local_error)}});
+                 {"cost", jsonNumber(s.cost)}, {"iterations", s.iterations}, {"seconds", s.seconds},
+                 {"function_seconds", s.function_seconds}, {"local_error", jsonNumber(s.local_error)}});
   j["history"] = h;
-  j["peak_u"] = vec(rep.peak_u);
-  j["peak_joint_force"] = vec(rep.peak_joint_force);
-  j["peak_joint_torque"] = vec(rep.peak_joint_torque);
-  j["replayed_peak_joint_force"] = vec(rep.replayed_peak_joint_force);
-  j["replayed_peak_joint_torque"] = vec(rep.replayed_peak_joint_torque);
+  j["peak_u"] = jsonArray(rep.peak_u);
+  j["peak_joint_force"] = jsonArray(rep.peak_joint_force);
+  j["peak_joint_torque"] = jsonArray(rep.peak_joint_torque);
+  j["replayed_peak_joint_force"] = jsonArray(rep.replayed_peak_joint_force);
+  j["replayed_peak_joint_torque"] = jsonArray(rep.replayed_peak_joint_torque);
   return j;
 }
 

@@ -1,4 +1,5 @@
 #include "armopt/app/fit_file.hpp"
+#include "armopt/app/json.hpp"
 
 #include "armopt/dynamics/io.hpp"
 
@@ -9,19 +10,13 @@
 namespace armopt::app {
 namespace {
 
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
 
 nlohmann::json entries(const Eigen::VectorXd& value, const Eigen::VectorXd& std) {
   nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < value.size(); ++i) a.push_back({{"value", value[i]}, {"std", number(std[i])}});
+  for (Eigen::Index i = 0; i < value.size(); ++i) a.push_back({{"value", value[i]}, {"std", jsonNumber(std[i])}});
   return a;
 }
 
-nlohmann::json vector(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(number(v[i]));
-  return a;
-}
 
 std::string g(double v, int digits = 6) {
   if (!std::isfinite(v)) return "-";
@@ -42,11 +37,11 @@ nlohmann::json fitToJson(const identification::FitResult& fit, const identificat
   nlohmann::json j;
   j["densities"] = entries(fit.densities, fit.density_std);
   j["friction"] = entries(fit.friction, fit.friction_std);
-  j["initial_state"] = vector(fit.initial_state);
-  j["initial_state_std"] = vector(fit.initial_state_std);
+  j["initial_state"] = jsonArray(fit.initial_state);
+  j["initial_state_std"] = jsonArray(fit.initial_state_std);
   j["parameters"] = fit.parameters;
   nlohmann::json corr = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < fit.correlation.rows(); ++r) corr.push_back(vector(fit.correlation.row(r).transpose()));
+  for (Eigen::Index r = 0; r < fit.correlation.rows(); ++r) corr.push_back(jsonArray(fit.correlation.row(r).transpose()));
   j["correlation"] = corr;
   j["warnings"] = fit.warnings;
   j["rms_residual"] = fit.rms_residual;
@@ -58,7 +53,7 @@ nlohmann::json fitToJson(const identification::FitResult& fit, const identificat
   for (std::size_t k = 0; k < fit.parameters.size(); ++k) {
     const auto i = static_cast<Eigen::Index>(k);
     est[fit.parameters[k]] = {{"value", fit.estimate[i]},
-                              {"std", number(fit.std[i])},
+                              {"std", jsonNumber(fit.std[i])},
                               {"model", fit.model_value[i]},
                               {"start", fit.start[i]},
                               {"excited", static_cast<bool>(fit.excited[k])}};

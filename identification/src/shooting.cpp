@@ -40,6 +40,7 @@ ShootingSimulator::ShootingSimulator(const ParameterMap& map, double max_substep
   if (step_.np() != map.np()) throw std::logic_error("ShootingSimulator: parameter layouts of map and step differ");
   const int nx = step_.nx();
   x_ = xn_ = Eigen::VectorXd::Zero(nx);
+  u_ = Eigen::VectorXd::Zero(step_.nu());
   phi_x_ = Eigen::MatrixXd::Zero(nx, nx);
   phi_u_ = Eigen::MatrixXd::Zero(nx, step_.nu());
   phi_p_ = Eigen::MatrixXd::Zero(nx, step_.np());
@@ -52,6 +53,22 @@ void ShootingSimulator::setTheta(const Eigen::VectorXd& theta) {
   step_.setParameters(p_);
 }
 
+template <class Substep, class Record>
+int ShootingSimulator::march(const Log& log, int first, int last, Substep&& substep, Record&& record) {
+  int steps = 0;
+  for (int k = first; k < last; ++k) {
+    const double dt = log.t[k + 1] - log.t[k];
+    const int m = substepsFor(dt, max_substep_);
+    // Copied into a contiguous buffer: a row of the column-major log is strided, and the step's
+    // Eigen::Ref<const VectorXd> argument would otherwise build a heap temporary per substep.
+    u_ = log.u.row(k).transpose();
+    for (int s = 0; s < m; ++s) substep(dt / m);
+    steps += m;
+    record(k + 1 - first);
+  }
+  return steps;
+}
+
 void ShootingSimulator::simulate(const Log& log, int first, int last, const Eigen::Ref<const Eigen::VectorXd>& x0,
                                  Eigen::MatrixXd& X) {
   const int nx = this->nx();
@@ -59,19 +76,10 @@ void ShootingSimulator::simulate(const Log& log, int first, int last, const Eige
   X.resize(nx, last - first + 1);
   x_ = x0;
   X.col(0) = x_;
-  steps_ = 0;
-  for (int k = first; k < last; ++k) {
-    const double dt = log.t[k + 1] - log.t[k];
-    const int m = substepsFor(dt, max_substep_);
-    const double h = dt / m;
-    const auto u = log.u.row(k).transpose();
-    for (int s = 0; s < m; ++s) {
-      step_.step(x_, u, h, xn_);
-      x_.swap(xn_);
-    }
-    steps_ += m;
-    X.col(k + 1 - first) = x_;
-  }
+  steps_ = march(log, first, last, [&](double h) {
+    step_.step(x_, u_, h, xn_);
+    x_.swap(xn_);
+  }, [&](int c) { X.col(c) = x_; });
 }
 
 void ShootingSimulator::simulate(const Log& log, int first, int last, const Eigen::Ref<const Eigen::VectorXd>& x0,
@@ -87,24 +95,16 @@ void ShootingSimulator::simulate(const Log& log, int first, int last, const Eige
   X.col(0) = x_;
   S.leftCols(nc) = sens_;
   const Eigen::MatrixXd& G = map_->jacobian();
-  steps_ = 0;
-  for (int k = first; k < last; ++k) {
-    const double dt = log.t[k + 1] - log.t[k];
-    const int m = substepsFor(dt, max_substep_);
-    const double h = dt / m;
-    const auto u = log.u.row(k).transpose();
-    for (int s = 0; s < m; ++s) {
-      step_.stepJacobian(x_, u, h, xn_, phi_x_, phi_u_, phi_p_);
-      work_.noalias() = phi_x_ * sens_;
-      if (nf > 0) work_.rightCols(nf).noalias() += phi_p_ * G;
-      sens_.swap(work_);
-      x_.swap(xn_);
-    }
-    steps_ += m;
-    const int c = k + 1 - first;
+  steps_ = march(log, first, last, [&](double h) {
+    step_.stepJacobian(x_, u_, h, xn_, phi_x_, phi_u_, phi_p_);
+    work_.noalias() = phi_x_ * sens_;
+    if (nf > 0) work_.rightCols(nf).noalias() += phi_p_ * G;
+    sens_.swap(work_);
+    x_.swap(xn_);
+  }, [&](int c) {
     X.col(c) = x_;
     S.middleCols(static_cast<Eigen::Index>(c) * nc, nc) = sens_;
-  }
+  });
 }
 
 }  // namespace armopt::identification

@@ -64,7 +64,13 @@ class ShootingSimulator {
   const ParameterMap* map_;
   double max_substep_;
   dynamics::DifferentiableStep step_;
-  Eigen::VectorXd p_, x_, xn_;
+  // Steps samples first..last in substepsFor() pieces that never cross a sample (the held torque,
+  // in u_, changes there): substep(h) per piece, record(c) after sample first + c is reached.
+  // Returns the number of substeps.
+  template <class Substep, class Record>
+  int march(const Log& log, int first, int last, Substep&& substep, Record&& record);
+
+  Eigen::VectorXd p_, x_, xn_, u_;
   Eigen::MatrixXd phi_x_, phi_u_, phi_p_, sens_, work_;
   long steps_ = 0;
 };
