@@ -2,6 +2,7 @@
 
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/rnea.hpp"
+#include "armopt/identification/local_polynomial.hpp"
 
 #include <Eigen/Dense>
 
@@ -34,53 +35,50 @@ SmoothedLog smoothLog(const Log& log, const SmoothingOptions& options) {
   s.qd.resize(N, n);
   s.qdd.resize(N, n);
   s.u.resize(N, n);
+  const bool has_qd = log.hasVelocities();
   double ssr_q = 0.0, ssr_qd = 0.0, dof = 0.0;
   std::vector<double> abs_q, abs_qd;  // |residual| / sqrt(1 - leverage), for the MAD
-  Eigen::MatrixXd V(width, d + 1), Vu(width, d + 1);
+  abs_q.reserve(static_cast<std::size_t>(N) * n);
+  if (has_qd) abs_qd.reserve(static_cast<std::size_t>(N) * n);
+  // Two fits per sample: the angles at the sample times, and the held torques at their intervals'
+  // midpoints (the torque of row r acts on [t_r, t_(r+1))).
+  LocalPolynomialFit fit(d, 2, width), fit_u(d, 0, width);
+  Eigen::VectorXd x(width), xu(width);
+  Eigen::RowVectorXd rq(n), rqd(n);
   for (int k = 0; k < N; ++k) {
-    const int a = std::clamp(k - w, 0, N - width);
+    const int a = windowStart(k, width, N);
     const double tk = log.t[k];
     const double tau = std::max(log.t[a + width - 1] - log.t[a], 1e-12) / 2.0;
     for (int r = 0; r < width; ++r) {
-      const double x = (log.t[a + r] - tk) / tau;
-      // The torque of row a + r acts on [t, t_next): placed at its interval's midpoint.
+      x[r] = (log.t[a + r] - tk) / tau;
       const double t_next = a + r + 1 < N ? log.t[a + r + 1] : log.t[a + r] + dt_median;
-      const double xu = (0.5 * (log.t[a + r] + t_next) - tk) / tau;
-      double p = 1.0, pu = 1.0;
-      for (int j = 0; j <= d; ++j) {
-        V(r, j) = p;
-        Vu(r, j) = pu;
-        p *= x;
-        pu *= xu;
-      }
+      xu[r] = (0.5 * (log.t[a + r] + t_next) - tk) / tau;
     }
-    // Rows 0..2 of the pseudo-inverse give the value, first and second derivative at t_k.
-    const Eigen::MatrixXd P = V.colPivHouseholderQr().solve(Eigen::MatrixXd::Identity(width, width));
-    const Eigen::RowVectorXd Pu0 = Vu.colPivHouseholderQr().solve(Eigen::MatrixXd::Identity(width, width)).row(0);
+    const Eigen::MatrixXd& P = fit.weights(x);
     const auto qw = log.q.middleRows(a, width);
-    s.q.row(k) = P.row(0) * qw;
-    s.qdd.row(k) = (2.0 / (tau * tau)) * (P.row(2) * qw);
-    if (log.hasVelocities())
-      s.qd.row(k) = P.row(0) * log.qd.middleRows(a, width);
+    s.q.row(k).noalias() = P.row(0) * qw;
+    s.qdd.row(k).noalias() = (2.0 / (tau * tau)) * (P.row(2) * qw);
+    if (has_qd)
+      s.qd.row(k).noalias() = P.row(0) * log.qd.middleRows(a, width);
     else
-      s.qd.row(k) = (1.0 / tau) * (P.row(1) * qw);
-    s.u.row(k) = Pu0 * log.u.middleRows(a, width);
-    // Residual at the fit's own sample, and its leverage.
-    const int c = k - a;
-    const double h = V.row(c).dot(P.col(c));  // leverage: the hat matrix V P at (c, c)
-    const double lev = std::max(1.0 - h, 1e-3);
-    const Eigen::RowVectorXd rq = log.q.row(k) - V.row(c) * P * qw;
+      s.qd.row(k).noalias() = (1.0 / tau) * (P.row(1) * qw);
+    s.u.row(k).noalias() = fit_u.weights(xu).row(0) * log.u.middleRows(a, width);
+    // Residual at the fit's own sample, where x = 0: the fitted value is row 0's, and the
+    // leverage (the hat matrix's diagonal entry) is row 0's weight on that sample.
+    const double lev = std::max(1.0 - P(0, k - a), 1e-3);
+    const double root = std::sqrt(lev);
+    rq = log.q.row(k) - s.q.row(k);
     ssr_q += rq.squaredNorm();
-    for (int i = 0; i < n; ++i) abs_q.push_back(std::abs(rq[i]) / std::sqrt(lev));
-    if (log.hasVelocities()) {
-      const Eigen::RowVectorXd rqd = log.qd.row(k) - V.row(c) * P * log.qd.middleRows(a, width);
+    for (int i = 0; i < n; ++i) abs_q.push_back(std::abs(rq[i]) / root);
+    if (has_qd) {
+      rqd = log.qd.row(k) - s.qd.row(k);
       ssr_qd += rqd.squaredNorm();
-      for (int i = 0; i < n; ++i) abs_qd.push_back(std::abs(rqd[i]) / std::sqrt(lev));
+      for (int i = 0; i < n; ++i) abs_qd.push_back(std::abs(rqd[i]) / root);
     }
     dof += lev;
   }
   s.sigma_q = std::sqrt(ssr_q / (dof * n));
-  s.sigma_qd = log.hasVelocities() ? std::sqrt(ssr_qd / (dof * n)) : 0.0;
+  s.sigma_qd = has_qd ? std::sqrt(ssr_qd / (dof * n)) : 0.0;
   auto mad = [](std::vector<double>& v) {
     if (v.empty()) return 0.0;
     const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);

@@ -1,5 +1,7 @@
 // Output-error identification of the arm's densities and viscous friction from a log, with
-// standard errors and identifiability warnings (issue 4; design.md, `armopt identify`).
+// standard errors, identifiability warnings and model-error diagnostics (`armopt identify`).
+// Returns a FitResult: estimates, standard errors, covariance and correlation, the initial state,
+// residual statistics and warnings.
 //
 // The fit, in three stages:
 // 1. Equation error (equation_error.hpp): linear least squares of the inverse dynamics, which are
@@ -14,6 +16,10 @@
 //    the long horizon (a 10 s single-shooting fit of this arm from 10 % off diverges): errors
 //    cannot grow over more than one segment. This stage integrates with coarser RK4 steps
 //    (`multiple_shooting_substep`, 10 ms) and loose tolerances: it only has to reach the basin.
+//    A log sampled faster than that step is thinned for this stage to one sample per step, each
+//    holding the time average of the torques it spans, so that the stage costs the same per
+//    second of log at any rate (the thinned torque moves the state by about as much as this
+//    stage's integration error; stage 3 fits the full log).
 // 3. Single shooting from the multiple-shooting optimum: one initial state x0 at the log's first
 //    sample and the parameters, no continuity penalty (whose finite weight leaves a small bias),
 //    RK4 at `max_substep` (2 ms), Gauss-Newton steps (negligible initial damping): the maximum-
@@ -43,7 +49,8 @@
 //
 // Noise levels and the covariance. With sigma_q (and sigma_qd, when the log has velocities) given,
 // the weights are 1/sigma and the covariance is (J^T J)^-1 unscaled: the user vouches for the noise
-// level, and residuals more than sqrt(2) off it are reported as a warning. A noise level not given
+// level, and a chi-square of the residuals outside its 0.1 % two-sided range is reported as a
+// warning (diagnostics.hpp). A noise level not given
 // is estimated from the residuals of its channel: provisionally from the equation-error smoothing,
 // then from the multiple-shooting fit (these weight stage 3) and finally from the single-shooting
 // fit (reported; stage 3 is repeated only if the ratio of the q and qd levels moved by more than
@@ -64,9 +71,20 @@
 //   down: those with a share >= 0.25 of it, normalised or in relative changes, so that a weakly
 //   determined member is named too), and every pair with |correlation| > `correlation_threshold`
 //   is named.
+//
+// Model errors. The final residuals are tested for being white noise at the noise level
+// (Ljung-Box per channel, the residual level against a short-window smoother's noise estimate,
+// and the chi-square of a given noise level: diagnostics.hpp), at `false_alarm_rate` (5 %) per
+// correct log over all channels together; a failure adds a warning that names the channels and
+// says that the model or the log is wrong and the standard errors too small.
+//
+// Cost: every stage is linear in the log's length (the smoothing of stage 1 by fixed-width
+// local fits, the shooting stages by per-segment residual blocks, the covariance by a dense SVD
+// of the tall Jacobian over nf + nx columns, the diagnostics by a fixed number of lags).
 #pragma once
 
 #include "armopt/dynamics/model.hpp"
+#include "armopt/identification/diagnostics.hpp"
 #include "armopt/identification/equation_error.hpp"
 #include "armopt/identification/log.hpp"
 #include "armopt/identification/parameters.hpp"
@@ -140,6 +158,9 @@ struct EstimatorOptions {
   double correlation_threshold = 0.99;
   // Start from these (physical values of the fitted parameters) instead of the equation error.
   Eigen::VectorXd start;
+  // Level of the residual diagnostics (diagnostics.hpp): the probability that a correct log gets
+  // a model-error warning, over all its channels and tests together.
+  double false_alarm_rate = 0.05;
 };
 
 struct FitResult {
@@ -164,6 +185,9 @@ struct FitResult {
   Eigen::MatrixXd joint_covariance;   // of (estimate, initial_state)
 
   std::vector<std::string> warnings;
+  // Whiteness and noise-level tests of the final residuals per channel, and the chi-square of a
+  // given noise level (diagnostics.hpp); their failures are among the warnings.
+  ResidualDiagnostics diagnostics;
 
   double rms_residual = 0.0;     // of q (rad), unweighted, at the final fit
   double rms_residual_qd = 0.0;  // of qd (rad/s), 0 without velocities
