@@ -1,5 +1,5 @@
-// Speed of the identification (issue 4's bar: a 10 s, 100 Hz log, 4 parameters plus the initial
-// state, in under 2 s on this 2-core machine). Run in Release:
+// Speed of the identification (a 10 s, 100 Hz log, 4 parameters plus the initial state, in well
+// under 2 s), and its scaling in the log's length (BM_IdentifyScaling*). Run in Release:
 //   build/release/bench/armopt_bench --benchmark_filter=Ident --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true   (one line)
 // and quote medians (the machine is shared). The counters give the Ceres iterations and the
@@ -10,6 +10,7 @@
 // estimator uses the Jet route (exact, and cheaper).
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
+#include "armopt/identification/equation_error.hpp"
 #include "armopt/identification/estimator.hpp"
 #include "armopt/identification/log.hpp"
 #include "armopt/identification/shooting.hpp"
@@ -24,15 +25,15 @@ namespace ad = armopt::dynamics;
 namespace ai = armopt::identification;
 
 // The default arm's "truth" (densities x1.1, x0.9, x1.1; k 0.35) under sum-of-sines torques,
-// recorded at 100 Hz for 10 s by DOPRI5 at rtol 1e-12, with 1 mrad of angle noise (and 10 mrad/s
-// on the velocities when kept).
-ai::Log benchLog(bool velocities) {
+// recorded at `rate` for `duration` by DOPRI5 at rtol 1e-12, with 1 mrad of angle noise (and
+// 10 mrad/s on the velocities when kept).
+ai::Log benchLog(bool velocities, double duration = 10.0, double rate = 100.0) {
   ad::Model truth = ad::defaultArm();
   truth.links[0].density *= 1.1;
   truth.links[1].density *= 0.9;
   truth.links[2].density *= 1.1;
   truth.friction = {0.35};
-  const Eigen::VectorXd t = ad::sampleTimes(10.0, 100.0);
+  const Eigen::VectorXd t = ad::sampleTimes(duration, rate);
   Eigen::MatrixXd u(t.size(), 3);
   for (Eigen::Index k = 0; k < t.size(); ++k) {
     const double s = t[k];
@@ -48,11 +49,13 @@ ai::Log benchLog(bool velocities) {
   o.seed = 1;
   Eigen::VectorXd x0(6);
   x0 << 0.1, -1.2, 0.4, 0.0, 0.3, -0.2;
-  return ai::logFromSimulation(ad::simulate(truth, x0, ad::Input::zeroOrderHold(t, u), 10.0, 100.0, o), velocities);
+  return ai::logFromSimulation(ad::simulate(truth, x0, ad::Input::zeroOrderHold(t, u), duration, rate, o),
+                               velocities);
 }
 
-void identifyBench(benchmark::State& state, bool velocities, int threads) {
-  const ai::Log log = benchLog(velocities);
+void identifyBench(benchmark::State& state, bool velocities, int threads, double duration = 10.0,
+                   double rate = 100.0) {
+  const ai::Log log = benchLog(velocities, duration, rate);
   const ad::Model nominal = ad::defaultArm();
   ai::EstimatorOptions options;
   options.threads = threads;
@@ -77,6 +80,29 @@ BENCHMARK(BM_Identify10s100HzWithVelocities)->Unit(benchmark::kMillisecond)->Ite
 
 void BM_Identify10s100HzAnglesOnly2Threads(benchmark::State& state) { identifyBench(state, false, 2); }
 BENCHMARK(BM_Identify10s100HzAnglesOnly2Threads)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+// Scaling in the log's length: the same motion at 100 Hz and 1 kHz for 10 s, and 60 s at 1 kHz
+// (angles only). Every stage is linear in the rows; the single-shooting stage's RK4 takes one step
+// per sample at 1 kHz against five (2 ms) per sample at 100 Hz.
+void BM_IdentifyScaling10s100Hz(benchmark::State& state) { identifyBench(state, false, 1, 10.0, 100.0); }
+BENCHMARK(BM_IdentifyScaling10s100Hz)->Unit(benchmark::kMillisecond)->Iterations(3);
+
+void BM_IdentifyScaling10s1kHz(benchmark::State& state) { identifyBench(state, false, 1, 10.0, 1000.0); }
+BENCHMARK(BM_IdentifyScaling10s1kHz)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void BM_IdentifyScaling60s1kHz(benchmark::State& state) { identifyBench(state, false, 1, 60.0, 1000.0); }
+BENCHMARK(BM_IdentifyScaling60s1kHz)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// The equation-error smoothing alone (stage 1), 60 s at 1 kHz: fixed-width local fits whose
+// weights are reused across the evenly sampled interior.
+void BM_IdentSmoothLog60s1kHz(benchmark::State& state) {
+  const ai::Log log = benchLog(false, 60.0, 1000.0);
+  for (auto _ : state) {
+    const ai::SmoothedLog s = ai::smoothLog(log);
+    benchmark::DoNotOptimize(s.qdd.data());
+  }
+}
+BENCHMARK(BM_IdentSmoothLog60s1kHz)->Unit(benchmark::kMillisecond);
 
 void sensitivityBench(benchmark::State& state, ad::DerivativeMethod method) {
   const ai::Log log = benchLog(false);

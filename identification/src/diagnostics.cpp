@@ -17,6 +17,9 @@ std::string fmt(double v, const char* f = "%.3g") {
   return buf;
 }
 
+// A p-value as text; below double precision's resolution of 1 - P it is only a bound.
+std::string pValue(double p) { return p < 1e-16 ? std::string("p < 1e-16") : "p = " + fmt(p, "%.2g"); }
+
 // Regularised lower incomplete gamma P(a, x) by its series (x < a + 1) and upper Q(a, x) by
 // Lentz's continued fraction otherwise (Numerical Recipes' gser/gcf): both converge quickly there.
 double lowerGammaSeries(double a, double x) {
@@ -211,11 +214,11 @@ ResidualDiagnostics diagnoseResiduals(const DiagnosticsInput& in) {
     std::string s = ch.channel + " (";
     if (ch.whiteness.p_value < out.per_test_level)
       s += "Ljung-Box Q = " + fmt(ch.whiteness.statistic) + " over " + std::to_string(ch.whiteness.lags) +
-           " lags, p = " + fmt(ch.whiteness.p_value, "%.2g");
+           " lags, " + pValue(ch.whiteness.p_value);
     if (ch.noise_p_value < out.per_test_level) {
       if (s.back() != '(') s += "; ";
-      s += fmt(ch.noise_ratio) + " times the noise level of a short-window smoother, p = " +
-           fmt(ch.noise_p_value, "%.2g");
+      s += "residuals " + fmt(ch.noise_ratio) + " times the short-window smoother's noise level, " +
+           pValue(ch.noise_p_value);
     }
     parts.push_back(s + ")");
   }

@@ -220,45 +220,6 @@ Identifiability checkIdentifiability(const std::vector<std::string>& names, cons
 
 namespace {
 
-// A copy of the log for the multiple-shooting stage when the log is sampled faster than that
-// stage's RK4 step: every g-th sample (g = floor(step / median interval)) and the last, each
-// holding the time average of the torques it spans. The stage's simulation cannot step across a
-// change of the held torque, so on the full log it would take one step per sample (10x the work
-// at 1 kHz) for a stage that only has to reach the optimum's basin; the averaged torque moves the
-// state by O(h^3 du/dt) per step, like this stage's integration error, and single shooting on the
-// full log removes both.
-struct CoarseLog {
-  Log log;
-  std::vector<int> index;  // full-log sample of each coarse sample
-};
-
-CoarseLog coarsen(const Log& log, double step, double dt_median) {
-  const int N = log.samples();
-  const int g = std::max(1, static_cast<int>(std::floor(step / dt_median * (1.0 + 1e-9))));
-  CoarseLog c;
-  for (int k = 0; k < N; k += g) c.index.push_back(k);
-  if (c.index.back() != N - 1) c.index.push_back(N - 1);
-  const int M = static_cast<int>(c.index.size());
-  c.log.source = log.source;
-  c.log.t.resize(M);
-  c.log.q.resize(M, log.joints());
-  c.log.qd.resize(M, log.qd.cols());
-  c.log.u = Eigen::MatrixXd::Zero(M, log.joints());
-  for (int j = 0; j < M; ++j) {
-    const int k = c.index[j];
-    c.log.t[j] = log.t[k];
-    c.log.q.row(j) = log.q.row(k);
-    if (log.hasVelocities()) c.log.qd.row(j) = log.qd.row(k);
-    if (j + 1 == M || c.index[j + 1] == k + 1) {
-      c.log.u.row(j) = log.u.row(k);
-      continue;
-    }
-    for (int r = k; r < c.index[j + 1]; ++r) c.log.u.row(j) += (log.t[r + 1] - log.t[r]) * log.u.row(r);
-    c.log.u.row(j) /= log.t[c.index[j + 1]] - log.t[k];
-  }
-  return c;
-}
-
 // One fit, stage by stage (estimator.hpp); the stages share the fit's state.
 class Estimation {
  public:
@@ -422,20 +383,12 @@ void Estimation::startFromEquationError() {
 // start, with segments half as long, down to `min_segment_samples` samples.
 void Estimation::multipleShooting() {
   const double ms_substep = std::max(options_.max_substep, options_.multiple_shooting_substep);
-  const CoarseLog coarse = coarsen(log_, ms_substep, dt_median_);
-  const Log& clog = coarse.log;
-  const int Nc = clog.samples();
   const Eigen::VectorXd theta_start = theta_;
-  std::vector<int> cbounds;
   for (double segment = options_.segment_duration;; segment *= 0.5) {
     S_ = segment > 0.0 ? static_cast<int>(std::lround(log_.duration() / segment)) : 1;
-    S_ = std::clamp(S_, 1, std::max(1, (Nc - 1) / std::max(2, options_.min_segment_samples)));
-    cbounds.assign(static_cast<std::size_t>(S_ + 1), 0);
+    S_ = std::clamp(S_, 1, std::max(1, (N_ - 1) / std::max(2, options_.min_segment_samples)));
     bounds_.assign(static_cast<std::size_t>(S_ + 1), 0);
-    for (int j = 0; j <= S_; ++j) {
-      cbounds[j] = static_cast<int>(std::lround(static_cast<double>(j) * (Nc - 1) / S_));
-      bounds_[j] = coarse.index[cbounds[j]];
-    }
+    for (int j = 0; j <= S_; ++j) bounds_[j] = static_cast<int>(std::lround(static_cast<double>(j) * (N_ - 1) / S_));
     states_.assign(static_cast<std::size_t>(S_), Eigen::VectorXd(nx_));
     for (int j = 0; j < S_; ++j) {
       states_[j].head(n_) = sm_.q.row(bounds_[j]).transpose();
@@ -453,7 +406,7 @@ void Estimation::multipleShooting() {
     std::vector<const detail::ShootingCost*> costs;
     for (int j = 0; j < S_; ++j) {
       const bool continuity = j + 1 < S_;
-      auto* cost = new detail::ShootingCost(map_, clog, cbounds[j], cbounds[j + 1], continuity, w, ms_substep,
+      auto* cost = new detail::ShootingCost(map_, log_, bounds_[j], bounds_[j + 1], continuity, w, ms_substep,
                                             options_.derivatives);
       std::vector<double*> blocks = blocksOf(theta_, states_[j].data(), map_);
       if (continuity) blocks.push_back(states_[j + 1].data());
@@ -481,7 +434,7 @@ void Estimation::multipleShooting() {
     const Residuals r = residualsOf(map_, log_, theta_, bounds_, states_, ms_substep);
     const double rms_q = std::sqrt(r.q.squaredNorm() / static_cast<double>(r.q.size()));
     const bool stuck = rms_q > options_.stuck_factor * std::max(sm_.sigma_q, kSigmaFloor);
-    const bool shorter = (Nc - 1) / (2 * S_) >= std::max(2, options_.min_segment_samples);
+    const bool shorter = (N_ - 1) / (2 * S_) >= std::max(2, options_.min_segment_samples);
     if (!stuck || !shorter) {
       updateSigmas(r);
       ms_ok_ = true;

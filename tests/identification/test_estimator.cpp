@@ -102,9 +102,30 @@ TEST_P(Noisy, StandardErrorsAtTheCramerRaoBound) {
     EXPECT_NEAR(r.sigma_qd, 1e-2, 5e-4);
   }
   EXPECT_NEAR(r.rms_residual, 1e-3, 5e-5);
-  EXPECT_NEAR(r.residual_variance, 1.0, 0.1);
   EXPECT_TRUE(r.converged) << r.termination;
   EXPECT_TRUE(r.warnings.empty()) << joined(r.warnings);
+  // The residual diagnostics ran on every channel and found white noise (their warning is silent).
+  ASSERT_EQ(r.diagnostics.channels.size(), spec.velocities ? 6u : 3u);
+  for (const auto& ch : r.diagnostics.channels) EXPECT_TRUE(ch.tested && ch.white) << ch.channel;
+  // With the noise levels estimated the reduced chi-square is 1 by construction; with the true
+  // ones given it is a statistic: chi2_nu / nu, nu = m - p, mean 1 and standard deviation
+  // sqrt(2 / nu). 4.5 of them bound it (two-sided probability 7e-6, normal approximation).
+  ai::EstimatorOptions given;
+  given.sigma_q = 1e-3;
+  if (spec.velocities) given.sigma_qd = 1e-2;
+  const ai::FitResult a = ai::identify(armopt::test::nominalArm(), log, ai::FitSpec::all(3), given);
+  const double nu = a.residuals - a.unknowns;
+  RecordProperty("given_reduced_chi_square", g(a.residual_variance));
+  EXPECT_LT(std::abs(a.residual_variance - 1.0), 4.5 * std::sqrt(2.0 / nu)) << a.residual_variance;
+  EXPECT_TRUE(a.warnings.empty()) << joined(a.warnings);
+  // A noise level given 2x too large or too small: the chi-square test says which way the
+  // standard errors are off.
+  for (double factor : {2.0, 0.5}) {
+    given.sigma_q = factor * 1e-3;
+    const ai::FitResult b = ai::identify(armopt::test::nominalArm(), log, ai::FitSpec::all(3), given);
+    EXPECT_TRUE(mentions(b.warnings, "times --sigma-q (reduced chi-square")) << joined(b.warnings);
+    EXPECT_TRUE(mentions(b.warnings, factor > 1.0 ? "are too large" : "are too small")) << joined(b.warnings);
+  }
   // The correlation matrix is one: symmetric, unit diagonal.
   ASSERT_EQ(r.correlation.rows(), 4);
   EXPECT_LT((r.correlation - r.correlation.transpose()).cwiseAbs().maxCoeff(), 1e-12);

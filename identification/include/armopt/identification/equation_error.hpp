@@ -26,10 +26,13 @@ struct SmoothingOptions {
   double half_window = 0.1;   // seconds each side of a sample (at least degree/2 + 1 samples)
 };
 
-// Angles, velocities and accelerations from local polynomial fits around every sample (uneven
-// times are fine: the fit is in the actual times). With logged velocities, qd is their local fit
-// (less noisy than the derivative of q). Noise levels are estimated from the fits' residuals at
-// their centres, corrected for the fits' leverage.
+// Angles, velocities and accelerations from local polynomial fits around every sample
+// (Savitzky & Golay 1964; local_polynomial.hpp), in the actual times, so uneven times are fine.
+// The window is a fixed number of samples (2 half_window / median interval + 1), so the cost is
+// linear in the log's length: per sample a weighted sum over the window, the weights reused
+// wherever the sampling is even. With logged velocities, qd is their local fit (less noisy than
+// the derivative of q). Noise levels are estimated from the fits' residuals at their centres,
+// corrected for the fits' leverage. Returns the smoothed log and those noise levels.
 struct SmoothedLog {
   Eigen::MatrixXd q, qd, qdd;  // samples x n
   Eigen::MatrixXd u;           // the held torques smoothed by the same fits (samples x n)

@@ -16,10 +16,11 @@
 //    the long horizon (a 10 s single-shooting fit of this arm from 10 % off diverges): errors
 //    cannot grow over more than one segment. This stage integrates with coarser RK4 steps
 //    (`multiple_shooting_substep`, 10 ms) and loose tolerances: it only has to reach the basin.
-//    A log sampled faster than that step is thinned for this stage to one sample per step, each
-//    holding the time average of the torques it spans, so that the stage costs the same per
-//    second of log at any rate (the thinned torque moves the state by about as much as this
-//    stage's integration error; stage 3 fits the full log).
+//    Its steps never cross a sample (the held torque changes there), so on a log sampled faster
+//    than that step it takes one step per sample: its cost per second of log grows with the rate.
+//    (Thinning the log for this stage, with time-averaged torques, biases its optimum by
+//    ~(h^2 / 12) M^-1 du, a few noise levels, enough to leave a long log's single-shooting fit
+//    outside its basin.)
 // 3. Single shooting from the multiple-shooting optimum: one initial state x0 at the log's first
 //    sample and the parameters, no continuity penalty (whose finite weight leaves a small bias),
 //    RK4 at `max_substep` (2 ms), Gauss-Newton steps (negligible initial damping): the maximum-
