@@ -43,10 +43,29 @@ bool isStable(Complex lambda, TimeDomain domain, double margin) {
 }
 
 // The smallest and largest singular values of M.
-std::pair<double, double> singularRange(const Eigen::MatrixXcd& M) {
-  const Eigen::JacobiSVD<Eigen::MatrixXcd> svd(M);
-  const Eigen::VectorXd& s = svd.singularValues();
+template <class Matrix>
+std::pair<double, double> singularRange(const Matrix& M) {
+  const Eigen::JacobiSVD<Matrix> svd(M);
+  const Eigen::VectorXd s = svd.singularValues().real();
   return {s[s.size() - 1], s[0]};
+}
+
+// The PBH matrix [A - lambda I, B] (or its transpose-stacked form, `stacked`: [A - lambda I; C]).
+// Real eigenvalues get a real matrix (a real SVD is several times cheaper than a complex one).
+std::pair<double, double> pbhSingularRange(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                           const Eigen::Ref<const Eigen::MatrixXd>& other, Complex lambda,
+                                           bool stacked) {
+  const Eigen::Index n = A.rows(), k = stacked ? other.rows() : other.cols();
+  if (lambda.imag() == 0.0) {
+    Eigen::MatrixXd M(stacked ? n + k : n, stacked ? n : n + k);
+    const Eigen::MatrixXd shifted = A - lambda.real() * Eigen::MatrixXd::Identity(n, n);
+    M << shifted, other;  // the comma initializer places `other` below or beside, as M's shape says
+    return singularRange(M);
+  }
+  Eigen::MatrixXcd M(stacked ? n + k : n, stacked ? n : n + k);
+  const Eigen::MatrixXcd shifted = A.cast<Complex>() - lambda * Eigen::MatrixXcd::Identity(n, n);
+  M << shifted, other.cast<Complex>();
+  return singularRange(M);
 }
 
 const char* unstableWord(TimeDomain domain) {
@@ -78,15 +97,12 @@ Eigen::VectorXcd sortedEigenvalues(const Eigen::Ref<const Eigen::MatrixXd>& M) {
 
 void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                          TimeDomain domain, double rank_tolerance, const std::string& who) {
-  const Eigen::Index n = A.rows();
   const double margin = rank_tolerance * A.norm();
   const Eigen::VectorXcd lambda = sortedEigenvalues(A);
-  Eigen::MatrixXcd M(n, n + B.cols());
   for (Eigen::Index i = 0; i < lambda.size(); ++i) {
-    if (isStable(lambda[i], domain, margin)) continue;
-    M.leftCols(n) = A.cast<Complex>() - lambda[i] * Eigen::MatrixXcd::Identity(n, n);
-    M.rightCols(B.cols()) = B.cast<Complex>();
-    const auto [smin, smax] = singularRange(M);
+    // A conjugate's test is the conjugate of its partner's (same singular values): skip it.
+    if (isStable(lambda[i], domain, margin) || lambda[i].imag() < 0.0) continue;
+    const auto [smin, smax] = pbhSingularRange(A, B, lambda[i], false);
     if (smin <= rank_tolerance * smax) {
       throw std::invalid_argument(
           who + ": (A, B) is not stabilizable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
@@ -99,19 +115,16 @@ void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen
 
 void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& Q,
                        TimeDomain domain, double rank_tolerance, const std::string& who) {
-  const Eigen::Index n = A.rows();
   const double margin = rank_tolerance * A.norm();
   const Eigen::VectorXcd lambda = sortedEigenvalues(A);
-  Eigen::MatrixXcd M(2 * n, n);
   for (Eigen::Index i = 0; i < lambda.size(); ++i) {
-    if (isStable(lambda[i], domain, margin)) continue;
-    M.topRows(n) = A.cast<Complex>() - lambda[i] * Eigen::MatrixXcd::Identity(n, n);
-    M.bottomRows(n) = Q.cast<Complex>();
-    const auto [smin, smax] = singularRange(M);
+    if (isStable(lambda[i], domain, margin) || lambda[i].imag() < 0.0) continue;
+    const auto [smin, smax] = pbhSingularRange(A, Q, lambda[i], true);
     if (smin <= rank_tolerance * smax) {
       throw std::invalid_argument(
           who + ": (Q, A) is not detectable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
-          unstableWord(domain) + " and unobserved by the cost (PBH test: the smallest singular value of [A - lambda I; Q] is " +
+          unstableWord(domain) +
+          " and unobserved by the cost (PBH test: the smallest singular value of [A - lambda I; Q] is " +
           formatNumber(smin) + ", at most " + formatNumber(rank_tolerance) + " of its norm " + formatNumber(smax) +
           "); the cheapest control would leave that mode alone: give it weight in Q");
     }
@@ -215,11 +228,14 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
   const Eigen::Index n = A.rows(), m = B.cols();
   if (n == 0 || A.cols() != n) throw std::invalid_argument(who + ": A must be square and non-empty, not " + dims(A));
   if (B.rows() != n || m == 0)
-    throw std::invalid_argument(who + ": B must have A's " + std::to_string(n) + " rows and at least one column, not " + dims(B));
+    throw std::invalid_argument(who + ": B must have A's " + std::to_string(n) + " rows and at least one column, not " +
+                                dims(B));
   if (Q.rows() != n || Q.cols() != n)
-    throw std::invalid_argument(who + ": Q must be " + std::to_string(n) + " x " + std::to_string(n) + " (states), not " + dims(Q));
+    throw std::invalid_argument(who + ": Q must be " + std::to_string(n) + " x " + std::to_string(n) +
+                                " (states), not " + dims(Q));
   if (R.rows() != m || R.cols() != m)
-    throw std::invalid_argument(who + ": R must be " + std::to_string(m) + " x " + std::to_string(m) + " (inputs), not " + dims(R));
+    throw std::invalid_argument(who + ": R must be " + std::to_string(m) + " x " + std::to_string(m) +
+                                " (inputs), not " + dims(R));
   if (!A.allFinite() || !B.allFinite() || !Q.allFinite() || !R.allFinite())
     throw std::invalid_argument(who + ": A, B, Q and R must be finite");
   if (options.rank_tolerance <= 0.0 || options.rank_tolerance >= 1.0)
@@ -235,14 +251,15 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
   CheckedWeights w{0.5 * (Q + Q.transpose()), 0.5 * (R + R.transpose())};
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eq(w.Q, Eigen::EigenvaluesOnly);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> er(w.R, Eigen::EigenvaluesOnly);
-  // Rounding in assembling Q = C'C leaves eigenvalues of about -n eps ||Q||: tolerated.
+  // Rounding in assembling Q = C'C leaves eigenvalues down to about -n eps ||Q||; a margin of
+  // 1000 times that accepts any assembled Q and still refuses a genuinely indefinite one.
   const double q_floor = -static_cast<double>(n) * 1e3 * std::numeric_limits<double>::epsilon() *
                          std::max(eq.eigenvalues().cwiseAbs().maxCoeff(), kTiny);
   if (eq.eigenvalues()[0] < q_floor)
     throw std::invalid_argument(who + ": Q must be positive semi-definite (smallest eigenvalue " +
                                 formatNumber(eq.eigenvalues()[0]) + "): a negative state cost is not a regulator's");
-  if (!(er.eigenvalues()[0] > static_cast<double>(m) * std::numeric_limits<double>::epsilon() *
-                                   er.eigenvalues().cwiseAbs().maxCoeff()))
+  if (!(er.eigenvalues()[0] >
+        static_cast<double>(m) * std::numeric_limits<double>::epsilon() * er.eigenvalues().cwiseAbs().maxCoeff()))
     throw std::invalid_argument(who + ": R must be positive definite (smallest eigenvalue " +
                                 formatNumber(er.eigenvalues()[0]) + "): every input needs a positive cost");
   requireStabilizable(A, B, domain, options.rank_tolerance, who);
@@ -262,8 +279,8 @@ double careResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref
   // them in double would put a floor of ~eps ||S|| ||B|| ||R^-1 B'S|| under the very quantity
   // the solvers are judged by; in long double that floor is 2000 times lower.
   using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(),
-             r = R.cast<long double>(), s = S.cast<long double>();
+  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(), r = R.cast<long double>(),
+             s = S.cast<long double>();
   const MatL AtS = a.transpose() * s, SA = s * a;
   const MatL F = b.transpose() * s;
   const MatL SGS = F.transpose() * r.llt().solve(F);
@@ -298,9 +315,10 @@ RiccatiSolution careSignFunction(const Eigen::MatrixXd& A, const Eigen::MatrixXd
     for (Eigen::Index i = 0; i < 2 * n; ++i) {
       const double d = std::abs(LU(i, i));
       if (!(d > 0.0))
-        throw std::runtime_error("continuousAlgebraicRiccatiEquation: the Hamiltonian matrix is singular: it has an "
-                                 "eigenvalue on the imaginary axis (the problem is at the edge of stabilizability "
-                                 "or detectability)");
+        throw std::runtime_error(
+            "continuousAlgebraicRiccatiEquation: the Hamiltonian matrix is singular: it has an "
+            "eigenvalue on the imaginary axis (the problem is at the edge of stabilizability "
+            "or detectability)");
       log_det += std::log(d);
     }
     // Near convergence c -> 1; scaling is switched off there (Kenney-Laub) so that it cannot disturb
@@ -356,7 +374,8 @@ Eigen::MatrixXd residualMatrix(const Eigen::MatrixXd& A, const Eigen::MatrixXd& 
   const MatL s = S.cast<long double>();
   const MatL AtS = A.cast<long double>().transpose() * s;
   const MatL F = B.cast<long double>().transpose() * s;
-  const MatL residual = AtS + AtS.transpose() - F.transpose() * R.cast<long double>().llt().solve(F) + Q.cast<long double>();
+  const MatL residual =
+      AtS + AtS.transpose() - F.transpose() * R.cast<long double>().llt().solve(F) + Q.cast<long double>();
   return residual.cast<double>();
 }
 
@@ -441,18 +460,18 @@ RiccatiSolution continuousAlgebraicRiccatiEquation(const Eigen::Ref<const Eigen:
                                                    const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                                    const Eigen::Ref<const Eigen::MatrixXd>& R,
                                                    const CareOptions& options) {
-  const internal::CheckedWeights w = internal::checkRiccatiInputs(A, B, Q, R, TimeDomain::Continuous, options,
-                                                                  "continuousAlgebraicRiccatiEquation");
+  const internal::CheckedWeights w =
+      internal::checkRiccatiInputs(A, B, Q, R, TimeDomain::Continuous, options, "continuousAlgebraicRiccatiEquation");
   const Eigen::MatrixXd Am = A, Bm = B;
   const Eigen::MatrixXd G = Bm * w.R.llt().solve(Bm.transpose());
   const Eigen::MatrixXd Gs = 0.5 * (G + G.transpose());
+  if (options.refinement_steps < 0)
+    throw std::invalid_argument("continuousAlgebraicRiccatiEquation: refinement_steps must be >= 0");
   RiccatiSolution solution;
   if (options.method == CareMethod::SignFunction) {
     solution = careSignFunction(Am, Gs, w.Q, options);
-    if (options.refinement_steps < 0) throw std::invalid_argument("continuousAlgebraicRiccatiEquation: refinement_steps must be >= 0");
     solution.iterations +=
-        newtonCorrections(Am, Bm, w.R, w.Q, solution.S, options.refinement_steps,
-                          options.convergence_tolerance, true)
+        newtonCorrections(Am, Bm, w.R, w.Q, solution.S, options.refinement_steps, options.convergence_tolerance, true)
             .steps;
   } else {
     solution = careNewton(Am, Bm, w.Q, w.R, Gs, options);

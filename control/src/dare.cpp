@@ -155,8 +155,8 @@ double dareResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref
                     const Eigen::Ref<const Eigen::MatrixXd>& S) {
   // In extended precision, as careResidual: the measure must not be limited by its own rounding.
   using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(),
-             r = R.cast<long double>(), s = S.cast<long double>();
+  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(), r = R.cast<long double>(),
+             s = S.cast<long double>();
   const MatL AtSA = a.transpose() * s * a;
   const MatL BtSA = b.transpose() * s * a;
   const MatL R_hat = r + b.transpose() * s * b;
@@ -171,8 +171,8 @@ RiccatiSolution discreteAlgebraicRiccatiEquation(const Eigen::Ref<const Eigen::M
                                                  const Eigen::Ref<const Eigen::MatrixXd>& Q,
                                                  const Eigen::Ref<const Eigen::MatrixXd>& R,
                                                  const DareOptions& options) {
-  const internal::CheckedWeights w = internal::checkRiccatiInputs(A, B, Q, R, TimeDomain::Discrete, options,
-                                                                  "discreteAlgebraicRiccatiEquation");
+  const internal::CheckedWeights w =
+      internal::checkRiccatiInputs(A, B, Q, R, TimeDomain::Discrete, options, "discreteAlgebraicRiccatiEquation");
   const Eigen::MatrixXd Am = A, Bm = B;
   RiccatiSolution solution;
   if (options.method == DareMethod::Doubling) {

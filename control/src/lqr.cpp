@@ -71,10 +71,9 @@ Linearization linearizeAtEquilibrium(const dynamics::Model& model, const Eigen::
   const double imbalance = f.cwiseAbs().maxCoeff();
   if (!(imbalance <= options.equilibrium_tolerance))
     throw std::invalid_argument(who + ": u = (" + formatVector(lin.u) + ") does not hold the arm at q = (" +
-                                formatVector(x.head(nq)) + "): ||f(x, u)||_inf = " + formatNumber(imbalance) +
-                                " > " + formatNumber(options.equilibrium_tolerance) +
-                                "; the holding torque there is (" + formatVector(hold) +
-                                "): pass it, or leave u_equilibrium unset");
+                                formatVector(x.head(nq)) + "): ||f(x, u)||_inf = " + formatNumber(imbalance) + " > " +
+                                formatNumber(options.equilibrium_tolerance) + "; the holding torque there is (" +
+                                formatVector(hold) + "): pass it, or leave u_equilibrium unset");
   return lin;
 }
 
@@ -171,8 +170,10 @@ EquilibriumLqr discreteTimeLinearQuadraticRegulator(const dynamics::Model& model
                                                     const Eigen::Ref<const Eigen::MatrixXd>& R,
                                                     const EquilibriumLqrOptions& options) {
   if (!(period > 0.0) || !std::isfinite(period))
-    throw std::invalid_argument("discreteTimeLinearQuadraticRegulator: the controller period must be positive and "
-                                "finite (s), not " + formatNumber(period));
+    throw std::invalid_argument(
+        "discreteTimeLinearQuadraticRegulator: the controller period must be positive and "
+        "finite (s), not " +
+        formatNumber(period));
   const Linearization lin =
       linearizeAtEquilibrium(model, x_equilibrium, options, "discreteTimeLinearQuadraticRegulator");
   const ZeroOrderHold zoh = zeroOrderHold(lin.A, lin.B, period);

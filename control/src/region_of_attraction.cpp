@@ -42,9 +42,10 @@ void checkInputs(const dynamics::Model& model, const EquilibriumLqr& c, const Ei
   for (int i = 0; i < nq; ++i) {
     const double u = c.u_equilibrium[i];
     if (!(u_min[i] < u && u < u_max[i]))
-      throw std::invalid_argument(who + ": the equilibrium torque u*" + std::to_string(i + 1) + " = " + formatNumber(u) +
-                                  " is not strictly inside [u_min, u_max] = [" + formatNumber(u_min[i]) + ", " +
-                                  formatNumber(u_max[i]) + "]: the saturated controller cannot hold the equilibrium");
+      throw std::invalid_argument(who + ": the equilibrium torque u*" + std::to_string(i + 1) + " = " +
+                                  formatNumber(u) + " is not strictly inside [u_min, u_max] = [" +
+                                  formatNumber(u_min[i]) + ", " + formatNumber(u_max[i]) +
+                                  "]: the saturated controller cannot hold the equilibrium");
   }
   if (o.samples < 1) throw std::invalid_argument(who + ": samples must be at least 1");
   if (!(o.success_fraction > 0.0 && o.success_fraction <= 1.0))
@@ -64,8 +65,15 @@ class ClosedLoop {
  public:
   ClosedLoop(const dynamics::Model& model, const EquilibriumLqr& c, const Eigen::VectorXd& u_min,
              const Eigen::VectorXd& u_max, const core::Dopri5Options& integrator)
-      : model_(model), c_(c), u_min_(u_min), u_max_(u_max), data_(model), dopri_(model.nx(), integrator),
-        nq_(model.nq()), u_(nq_), dx_(model.nx()) {}
+      : model_(model),
+        c_(c),
+        u_min_(u_min),
+        u_max_(u_max),
+        data_(model),
+        dopri_(model.nx(), integrator),
+        nq_(model.nq()),
+        u_(nq_),
+        dx_(model.nx()) {}
 
   // ||x(horizon) - x*||_inf from x* + (r d, 0); infinity when the integration fails.
   double finalDeviation(const Eigen::VectorXd& dq, double horizon) {
@@ -202,8 +210,8 @@ RegionOfAttractionResult estimateRegionOfAttraction(const dynamics::Model& model
     const Deviations d = simulateAll(model, controller, lo_u, hi_u, r, options);
     RadiusTrial t;
     t.radius = r;
-    t.converged = static_cast<int>(std::count_if(d.values.begin(), d.values.end(),
-                                                 [&](double v) { return v < options.convergence_tolerance; }));
+    t.converged = static_cast<int>(
+        std::count_if(d.values.begin(), d.values.end(), [&](double v) { return v < options.convergence_tolerance; }));
     t.fraction = static_cast<double>(t.converged) / options.samples;
     result.trials.push_back(t);
     result.simulations += options.samples;

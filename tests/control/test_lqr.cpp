@@ -239,8 +239,9 @@ TEST(ArmLqr, RefusesWhatIsNotAnEquilibrium) {
   EXPECT_NE(m.find("set qd = 0"), std::string::npos) << m;
   // Even a tiny qd is motion, refused before anything is computed.
   moving[4] = 1e-14;
-  EXPECT_NE(thrownMessage([&] { discreteTimeLinearQuadraticRegulator(model, moving, 0.01, armQ(), armR()); })
-                .find("not an equilibrium"),
+  EXPECT_NE(thrownMessage([&] {
+              discreteTimeLinearQuadraticRegulator(model, moving, 0.01, armQ(), armR());
+            }).find("not an equilibrium"),
             std::string::npos);
   // A given torque that does not hold the pose: the message gives the one that does.
   const Eigen::VectorXd pose = (Eigen::VectorXd(6) << 0.3, 0.8, -0.6, 0, 0, 0).finished();
@@ -259,12 +260,14 @@ TEST(ArmLqr, RefusesWhatIsNotAnEquilibrium) {
   o.u_equilibrium = Eigen::VectorXd::Zero(2);
   EXPECT_NE(thrownMessage([&] { linearQuadraticRegulator(model, pose, armQ(), armR(), o); }).find("3 entries"),
             std::string::npos);
-  EXPECT_NE(thrownMessage([&] { linearQuadraticRegulator(model, Eigen::VectorXd::Zero(4), armQ(), armR()); })
-                .find("6 entries"),
+  EXPECT_NE(thrownMessage([&] {
+              linearQuadraticRegulator(model, Eigen::VectorXd::Zero(4), armQ(), armR());
+            }).find("6 entries"),
             std::string::npos);
   for (double h : {0.0, -0.01, std::nan("")})
-    EXPECT_NE(thrownMessage([&] { discreteTimeLinearQuadraticRegulator(model, upright(), h, armQ(), armR()); })
-                  .find("period must be positive"),
+    EXPECT_NE(thrownMessage([&] {
+                discreteTimeLinearQuadraticRegulator(model, upright(), h, armQ(), armR());
+              }).find("period must be positive"),
               std::string::npos);
 }
 

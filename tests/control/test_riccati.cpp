@@ -124,7 +124,8 @@ TEST(Care, ScalarClosedForm) {
   struct Case {
     double a, b, q, r;
   };
-  for (const Case c : {Case{1, 1, 1, 1}, Case{-2, 0.5, 3, 0.1}, Case{3, 2, 0.5, 4}, Case{-1, 1, 0, 1}, Case{0, 1, 1, 2}}) {
+  for (const Case c :
+       {Case{1, 1, 1, 1}, Case{-2, 0.5, 3, 0.1}, Case{3, 2, 0.5, 4}, Case{-1, 1, 0, 1}, Case{0, 1, 1, 2}}) {
     const Eigen::MatrixXd A = Eigen::MatrixXd::Constant(1, 1, c.a), B = Eigen::MatrixXd::Constant(1, 1, c.b);
     const Eigen::MatrixXd Q = Eigen::MatrixXd::Constant(1, 1, c.q), R = Eigen::MatrixXd::Constant(1, 1, c.r);
     const double s = c.r * (c.a + std::sqrt(c.a * c.a + c.b * c.b * c.q / c.r)) / (c.b * c.b);
@@ -181,7 +182,8 @@ TEST(Dare, CommutingClosedFormInSeveralDimensions) {
     const Eigen::MatrixXd A = 0.5 * (G + G.transpose());
     const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
     const Eigen::MatrixXd A2 = A * A;
-    const Eigen::MatrixXd S_exact = 0.5 * (A2 + symmetricFunction(A2 * A2 + 4 * I, [](double v) { return std::sqrt(v); }));
+    const Eigen::MatrixXd S_exact =
+        0.5 * (A2 + symmetricFunction(A2 * A2 + 4 * I, [](double v) { return std::sqrt(v); }));
     for (const DareMethod method : {DareMethod::Doubling, DareMethod::Newton}) {
       const RiccatiSolution s = discreteAlgebraicRiccatiEquation(A, I, I, I, dare(method));
       EXPECT_LT(relative(s.S, S_exact), 1e-13) << "n = " << n;
@@ -358,10 +360,11 @@ TEST(Riccati, RefusesAnUndetectablePairNamingTheEigenvalue) {
   Eigen::MatrixXd Osc(2, 2), b(2, 1);
   Osc << 0, 1, -1, 0;
   b << 0, 1;
-  const std::string mo = thrownMessage(
-      [&] { continuousAlgebraicRiccatiEquation(Osc, b, Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Identity(1, 1)); });
+  const std::string mo = thrownMessage([&] {
+    continuousAlgebraicRiccatiEquation(Osc, b, Eigen::MatrixXd::Zero(2, 2), Eigen::MatrixXd::Identity(1, 1));
+  });
   EXPECT_NE(mo.find("(Q, A) is not detectable"), std::string::npos) << mo;
-  EXPECT_NE(mo.find("eigenvalue 0-1i"), std::string::npos) << mo;
+  EXPECT_NE(mo.find("eigenvalue 0+1i"), std::string::npos) << mo;
   Eigen::MatrixXd Ad(2, 2);
   Ad << 2, 0, 0, 0.5;
   const std::string md = thrownMessage([&] { discreteAlgebraicRiccatiEquation(Ad, B, Q, R); });
@@ -382,14 +385,17 @@ TEST(Riccati, RefusesBadWeightsAndSizes) {
   Qn << 1, 0, 0, -1;
   EXPECT_NE(thrownMessage([&] { discreteAlgebraicRiccatiEquation(A, B, Qn, R); }).find("positive semi-definite"),
             std::string::npos);
-  EXPECT_NE(thrownMessage([&] { continuousAlgebraicRiccatiEquation(A, B, I, Eigen::MatrixXd::Zero(1, 1)); })
-                .find("R must be positive definite"),
+  EXPECT_NE(thrownMessage([&] {
+              continuousAlgebraicRiccatiEquation(A, B, I, Eigen::MatrixXd::Zero(1, 1));
+            }).find("R must be positive definite"),
             std::string::npos);
-  EXPECT_NE(thrownMessage([&] { continuousAlgebraicRiccatiEquation(A, B, Eigen::MatrixXd::Identity(3, 3), R); })
-                .find("Q must be 2 x 2"),
+  EXPECT_NE(thrownMessage([&] {
+              continuousAlgebraicRiccatiEquation(A, B, Eigen::MatrixXd::Identity(3, 3), R);
+            }).find("Q must be 2 x 2"),
             std::string::npos);
-  EXPECT_NE(thrownMessage([&] { continuousAlgebraicRiccatiEquation(A, Eigen::MatrixXd::Ones(3, 1), I, R); })
-                .find("B must have A's 2 rows"),
+  EXPECT_NE(thrownMessage([&] {
+              continuousAlgebraicRiccatiEquation(A, Eigen::MatrixXd::Ones(3, 1), I, R);
+            }).find("B must have A's 2 rows"),
             std::string::npos);
   // Newton from a gain that does not stabilize.
   CareOptions o = care(CareMethod::Newton);

@@ -76,13 +76,13 @@ struct EquilibriumLqrOptions {
 };
 
 struct EquilibriumLqr {
-  Eigen::VectorXd x_equilibrium;  // (q*, 0)
-  Eigen::VectorXd u_equilibrium;  // u*
-  double period = 0.0;            // controller period h (s); 0 for the continuous design
-  Eigen::MatrixXd A, B;           // df/dx, df/du at (x*, u*) (exact, Jet)
-  Eigen::MatrixXd A_d, B_d;       // their zero-order hold over `period` (discrete design only)
-  Eigen::MatrixXd K;              // gain: u = u* - K (x - x*)
-  Eigen::MatrixXd S;              // Riccati solution
+  Eigen::VectorXd x_equilibrium;             // (q*, 0)
+  Eigen::VectorXd u_equilibrium;             // u*
+  double period = 0.0;                       // controller period h (s); 0 for the continuous design
+  Eigen::MatrixXd A, B;                      // df/dx, df/du at (x*, u*) (exact, Jet)
+  Eigen::MatrixXd A_d, B_d;                  // their zero-order hold over `period` (discrete design only)
+  Eigen::MatrixXd K;                         // gain: u = u* - K (x - x*)
+  Eigen::MatrixXd S;                         // Riccati solution
   Eigen::VectorXcd closed_loop_eigenvalues;  // s-plane (continuous) or z-plane (discrete), sorted
   double riccati_residual = 0.0;
 

@@ -49,8 +49,10 @@ struct RegionOfAttractionOptions {
   int samples = 100;
   // The accepted fraction (the 95 %): a region with thin failing slivers still counts.
   double success_fraction = 0.95;
-  // Simulated seconds: 10 s is many closed-loop time constants of an LQR design (its slowest
-  // poles are at ~0.5-2 1/s), so a sample still away from x* then has not converged.
+  // Simulated seconds (the 10 s): the default arm's upright design with
+  // Q = diag(10, 10, 10, 1, 1, 1), R = I has its slowest poles at -0.64 +- 0.61i, so 10 s is 6.4
+  // time constants and a 0.3 rad deviation decays below the tolerance in it. For slower designs
+  // lengthen it, or slow convergence reads as failure.
   double horizon = 10.0;
   // The convergence test ||x(horizon) - x*||_inf < 1e-3 (rad, rad/s): well above the integration
   // error, well below any deviation a user would call "not there".
@@ -75,10 +77,10 @@ struct RadiusTrial {
 };
 
 struct RegionOfAttractionResult {
-  double radius = 0.0;         // the largest accepted radius (0 if none was)
-  double fraction = 1.0;       // its converging fraction (1 at r = 0: x* itself)
-  double failed_radius = 0.0;  // the smallest refused radius above it (inf if max_radius passed)
-  double failed_fraction = 0;  // its converging fraction
+  double radius = 0.0;              // the largest accepted radius (0 if none was)
+  double fraction = 1.0;            // its converging fraction (1 at r = 0: x* itself)
+  double failed_radius = 0.0;       // the smallest refused radius above it (inf if max_radius passed)
+  double failed_fraction = 0;       // its converging fraction
   bool reached_max_radius = false;  // max_radius itself was accepted: the region may be bigger
   std::vector<RadiusTrial> trials;  // every tested radius, in the order tested
   long simulations = 0;

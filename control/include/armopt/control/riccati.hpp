@@ -42,9 +42,10 @@
 // with H_k -> S at the rate rho(A - B K)^(2^k): E. K.-W. Chu, H.-Y. Fan and W.-W. Lin, "A
 // structure-preserving doubling algorithm for continuous-time algebraic Riccati equations",
 // Linear Algebra Appl. 396 (2005) 55-80 (the discrete iteration it reduces the CARE to);
-// convergence: W.-W. Lin and S.-F. Xu, SIAM J. Matrix Anal. Appl. 28 (2006) 26-39. Unlike the
-// Schur methods it never inverts A, so a singular A (a pure delay, a zero-order hold of a stiff
-// mode) is no special case; I + G_k H_k is invertible because G_k, H_k >= 0.
+// convergence: W.-W. Lin and S.-F. Xu, SIAM J. Matrix Anal. Appl. 28 (2006) 26-39. Unlike Laub's
+// Schur method on the symplectic matrix it never inverts A, so a singular A (a pure delay, a
+// zero-order hold of a stiff mode) is no special case; I + G_k H_k is invertible because
+// G_k, H_k >= 0.
 //
 // DARE, Newton: Hewer's iteration, G. A. Hewer, "An iterative technique for the computation of the
 // steady state gains for the discrete optimal regulator", IEEE Trans. Autom. Control 16 (1971)
@@ -53,7 +54,14 @@
 // first stabilizing gain of the Riccati difference equation run from S = 0 (finite-horizon LQR,
 // whose gains converge to the stabilizing one), or a K0 given in the options.
 //
-// Every solver returns S symmetrized and its relative residual (careResidual / dareResidual),
+// Both Newton iterations take their steps in increment form, S <- S + D with D solving the
+// Lyapunov (Stein) equation whose right-hand side is the Riccati residual of S, evaluated in
+// extended precision (classical iterative refinement): D is small and so is its rounding, which
+// lets ill-conditioned problems reach a residual near the rounding level. The same steps, kept
+// only while they lower the residual, refine the sign function's solution (CareOptions::
+// refinement_steps).
+//
+// Every solver returns S exactly symmetric and its relative residual (careResidual / dareResidual),
 // throws std::invalid_argument for inputs it refuses (sizes, symmetry, definiteness,
 // stabilizability, detectability) and std::runtime_error when an iteration fails to converge
 // (which, after the checks, means a problem so close to the stabilizability or detectability
@@ -82,9 +90,10 @@ struct RiccatiOptions {
   // Q and R must be symmetric to this relative tolerance (then they are symmetrized): 1e-10, as
   // in Drake, accepts matrices assembled with rounding and refuses a transposed or wrong input.
   double symmetry_tolerance = 1e-10;
-  // Iterations stop when the relative change of the iterate (Frobenius norm) falls below this.
-  // All four iterations converge quadratically, so the iterate after the one that changed by
-  // 1e-13 is accurate to rounding; a tighter value would chase rounding noise.
+  // Iterations stop when the relative change of the iterate (Frobenius norm) falls below this,
+  // or once a small change (< 1e-8) no longer improves the iterate (the rounding floor). All four
+  // iterations converge quadratically, so a change of 1e-13 leaves the next one at rounding; a
+  // tighter value would only chase rounding noise.
   double convergence_tolerance = 1e-13;
   // Iteration cap: quadratic convergence from any start takes < 60 iterations on problems that
   // are solvable in double precision; 200 leaves room for Newton's slow start from a poor K0.
@@ -116,9 +125,9 @@ struct DareOptions : RiccatiOptions {
 };
 
 struct RiccatiSolution {
-  Eigen::MatrixXd S;            // the stabilizing solution, symmetric, nx x nx
+  Eigen::MatrixXd S;             // the stabilizing solution, symmetric, nx x nx
   double relative_residual = 0;  // careResidual / dareResidual of S
-  int iterations = 0;           // sign-function, doubling or Newton iterations
+  int iterations = 0;            // sign-function (plus refinement), doubling or Newton iterations
 };
 
 RiccatiSolution continuousAlgebraicRiccatiEquation(const Eigen::Ref<const Eigen::MatrixXd>& A,
@@ -133,14 +142,15 @@ RiccatiSolution discreteAlgebraicRiccatiEquation(const Eigen::Ref<const Eigen::M
                                                  const Eigen::Ref<const Eigen::MatrixXd>& R,
                                                  const DareOptions& options = {});
 
-// ||A'S + SA - SGS + Q||_F / (2 ||A'S||_F + ||SGS||_F + ||Q||_F), G = B R^-1 B': the residual
-// relative to the size of the terms that cancel in it, so that rounding in evaluating the equation
-// itself contributes ~eps whatever the scale of S.
+// ||A'S + SA - SGS + Q||_F / (||A'S||_F + ||SA||_F + ||SGS||_F + ||Q||_F), G = B R^-1 B': the
+// residual relative to the size of the terms that cancel in it, so that its value does not depend
+// on the scale of S. Evaluated in extended precision (long double), so that the measure is not
+// limited by its own rounding.
 double careResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                     const Eigen::Ref<const Eigen::MatrixXd>& S);
 // ||A'SA - S - A'SB (R + B'SB)^-1 B'SA + Q||_F / (||A'SA||_F + ||S||_F + ||A'SB (R + B'SB)^-1 B'SA||_F
-// + ||Q||_F), for the same reason.
+// + ||Q||_F), for the same reasons, also in extended precision.
 double dareResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                     const Eigen::Ref<const Eigen::MatrixXd>& S);
@@ -150,7 +160,8 @@ enum class TimeDomain { Continuous, Discrete };
 // The PBH checks on their own. Throw std::invalid_argument naming the failed condition and the
 // offending eigenvalue; `who` prefixes the message (the caller's name).
 void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
-                         TimeDomain domain, double rank_tolerance = 1e-8, const std::string& who = "requireStabilizable");
+                         TimeDomain domain, double rank_tolerance = 1e-8,
+                         const std::string& who = "requireStabilizable");
 void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& Q,
                        TimeDomain domain, double rank_tolerance = 1e-8, const std::string& who = "requireDetectable");
 
