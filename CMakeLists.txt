@@ -27,15 +27,23 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Ipopt REQUIRED)          # cmake/FindIpopt.cmake (Debian ships only a .pc file)
-find_package(NLopt REQUIRED CONFIG PATHS /usr/lib/x86_64-linux-gnu/cmake/nlopt_cxx NO_DEFAULT_PATH)
+# NLopt's own config (Debian: libnlopt-dev). Its nlopt.hpp wraps the C API header-only, so the C
+# library target NLopt::nlopt is all armopt links.
+find_package(NLopt 2.7 REQUIRED CONFIG)
+if(NOT TARGET NLopt::nlopt AND TARGET NLopt::nlopt_cxx)  # the C++ build's config was found instead
+  add_library(NLopt::nlopt INTERFACE IMPORTED)
+  target_link_libraries(NLopt::nlopt INTERFACE NLopt::nlopt_cxx)
+endif()
 
 # Warnings on for our own targets only (not for the headers of Eigen, Ceres or Ipopt).
 add_library(armopt_warnings INTERFACE)
 target_compile_options(armopt_warnings INTERFACE -Wall -Wextra)
 
+add_subdirectory(core)
 add_subdirectory(dynamics)
 add_subdirectory(optimal_control)
 add_subdirectory(identification)
+add_subdirectory(control)
 
 if(ARMOPT_BUILD_APPS)
   find_package(CLI11 REQUIRED)

@@ -18,15 +18,16 @@
 
 #include <benchmark/benchmark.h>
 
-#include "armopt/app/arm_optimal_control.hpp"
-#include "armopt/app/problem_file.hpp"
+#include "armopt/arm_optimal_control.hpp"
+#include "armopt/arm_optimal_control/problem_file.hpp"
 
 namespace {
 
-using namespace armopt::app;
+using namespace armopt::arm_optimal_control;
 namespace oc = armopt::optimal_control;
 
-ArmProblem problem(const std::string& name, int intervals, const std::string& method = "hermite-simpson") {
+ArmProblem problem(const std::string& name, int intervals,
+                   oc::Transcription::Method method = oc::Transcription::Method::HermiteSimpson) {
   ArmProblem p = loadProblem(std::string(ARMOPT_SOURCE_DIR) + "/examples/problems/" + name + ".json");
   p.transcription.intervals = intervals;
   p.transcription.method = method;
@@ -60,7 +61,7 @@ void BM_OptimizeSU1_HS100(benchmark::State& state) { optimizeBench(state, proble
 void BM_OptimizeMT1_HS50(benchmark::State& state) { optimizeBench(state, problem("min_torque", 50)); }
 void BM_OptimizeSU1_HS200(benchmark::State& state) { optimizeBench(state, problem("swing_up", 200)); }
 void BM_OptimizeSU1_Trap100(benchmark::State& state) {
-  optimizeBench(state, problem("swing_up", 100, "trapezoidal"));
+  optimizeBench(state, problem("swing_up", 100, oc::Transcription::Method::Trapezoidal));
 }
 void BM_OptimizeMT1_HS100(benchmark::State& state) { optimizeBench(state, problem("min_torque", 100)); }
 void BM_OptimizeSU1_Refine1e4(benchmark::State& state) {
@@ -86,17 +87,17 @@ void BM_CallbacksMT1_HS50(benchmark::State& state) {
   const oc::HermiteSimpsonCollocation tr(dyn, p.problem, 50);
   const Eigen::VectorXd& z = solved.result.z;
   const Eigen::VectorXd& lambda = solved.result.lambda;
-  Eigen::VectorXd g(tr.num_constraints()), jac(static_cast<Eigen::Index>(tr.jacobian_rows().size())),
-      hes(static_cast<Eigen::Index>(tr.hessian_rows().size())), grad(tr.num_variables());
+  Eigen::VectorXd g(tr.numConstraints()), jac(static_cast<Eigen::Index>(tr.jacobianRows().size())),
+      hes(static_cast<Eigen::Index>(tr.hessianRows().size())), grad(tr.numVariables());
   const int which = static_cast<int>(state.range(0));
   for (auto _ : state) {
     switch (which) {
       case 0: tr.constraints(z, g); break;
-      case 1: tr.jacobian_values(z, jac); break;
-      case 2: tr.hessian_values(z, 1.0, lambda, hes); break;
+      case 1: tr.jacobianValues(z, jac); break;
+      case 2: tr.hessianValues(z, 1.0, lambda, hes); break;
       default:
         benchmark::DoNotOptimize(tr.cost(z));
-        tr.cost_gradient(z, grad);
+        tr.costGradient(z, grad);
     }
     benchmark::ClobberMemory();
   }

@@ -1,17 +1,33 @@
-# Installs the libraries and headers with a package config so that others can
-# find_package(armopt) and link armopt::dynamics, armopt::optimal_control, armopt::identification.
+# Installs the libraries, their headers, the shipped models and problems, and a package config so
+# that others can find_package(armopt) and link armopt::core, armopt::dynamics,
+# armopt::optimal_control, armopt::arm_optimal_control, armopt::identification, armopt::control.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-install(DIRECTORY dynamics/include/ optimal_control/include/ identification/include/
-        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(TARGETS armopt_dynamics armopt_optimal_control armopt_identification armopt_warnings
+
+set(armopt_installed_targets armopt_core armopt_dynamics armopt_optimal_control armopt_arm_optimal_control
+    armopt_identification)
+set(armopt_header_dirs core/include/ dynamics/include/ optimal_control/include/ optimal_control/arm/include/
+    identification/include/)
+if(TARGET armopt_control)
+  list(APPEND armopt_installed_targets armopt_control)
+  list(APPEND armopt_header_dirs control/include/)
+endif()
+
+install(DIRECTORY ${armopt_header_dirs} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(TARGETS ${armopt_installed_targets}
         EXPORT armoptTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(EXPORT armoptTargets NAMESPACE armopt:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/armopt)
+
+# The shipped models and problem files: the installed program and examples find them here.
+install(DIRECTORY examples/models examples/problems DESTINATION ${CMAKE_INSTALL_DATADIR}/armopt)
+
 configure_package_config_file(cmake/armoptConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/armoptConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/armopt)
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/armopt
+  PATH_VARS CMAKE_INSTALL_DATADIR)
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/armoptConfigVersion.cmake
   COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/armoptConfig.cmake

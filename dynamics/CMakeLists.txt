@@ -1,14 +1,15 @@
 add_library(armopt_dynamics
   src/model.cpp
-  src/io.cpp
-  src/integrators.cpp
   src/simulate.cpp
   src/step.cpp
+  src/rnea_second_order.cpp
 )
 add_library(armopt::dynamics ALIAS armopt_dynamics)
+set_target_properties(armopt_dynamics PROPERTIES EXPORT_NAME dynamics)
+target_compile_features(armopt_dynamics PUBLIC cxx_std_20)
 target_include_directories(armopt_dynamics PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(armopt_dynamics
-  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Ceres::ceres
+  PUBLIC armopt::core Eigen3::Eigen nlohmann_json::nlohmann_json Ceres::ceres
   PRIVATE $<BUILD_INTERFACE:armopt_warnings>)

@@ -1,23 +1,46 @@
 # Small programs a user copies from: every examples/*.cpp is one executable (a new file needs no
-# edit here), linked to the glue library armopt::app (problem files, arm dynamics behind the
-# optimal_control interface, local error). Models and problems live in models/ and problems/.
+# edit here). Models and problems live in models/ and problems/.
+#
+# Built two ways: inside armopt's tree (add_subdirectory), or as a project of its own against an
+# installed armopt, exactly as a user's program would be:
+#   cmake -S examples -B build-examples -DCMAKE_PREFIX_PATH=<armopt's install prefix>
+# Installed, the examples read the models and problems from the package's data directory.
+cmake_minimum_required(VERSION 3.25)
+if(NOT DEFINED PROJECT_NAME)
+  project(armopt_examples LANGUAGES CXX)
+  set(CMAKE_CXX_STANDARD 20)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+  find_package(armopt REQUIRED)
+  find_package(NLopt 2.7 REQUIRED CONFIG)  # custom_optimizer.cpp uses nlopt.hpp itself (armopt's config found it)
+  set(armopt_examples_data "${ARMOPT_DATA_DIR}")
+  enable_testing()
+else()
+  set(armopt_examples_data "${CMAKE_CURRENT_SOURCE_DIR}")
+endif()
+
 file(GLOB example_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 foreach(source ${example_sources})
   get_filename_component(name ${source} NAME_WE)
   add_executable(example_${name} ${source})
   set_target_properties(example_${name} PROPERTIES OUTPUT_NAME ${name})
-  target_link_libraries(example_${name} PRIVATE armopt::app armopt_warnings)
-  target_compile_definitions(example_${name} PRIVATE ARMOPT_EXAMPLES_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  target_link_libraries(example_${name} PRIVATE armopt::arm_optimal_control armopt::identification
+                        $<TARGET_NAME_IF_EXISTS:armopt_warnings>)
+  target_compile_definitions(example_${name} PRIVATE ARMOPT_EXAMPLES_DIR="${armopt_examples_data}")
 endforeach()
+# custom_optimizer.cpp is a user's own NLopt loop: it includes nlopt.hpp itself.
+target_link_libraries(example_custom_optimizer PRIVATE NLopt::nlopt)
 
-# custom_optimizer.cpp is a user's own NLopt loop: it includes nlopt.hpp itself, and armopt::app
-# keeps NLopt private (it reaches the link line only as a dependency of the static libraries).
-target_link_libraries(example_custom_optimizer PRIVATE NLopt::nlopt_cxx)
-if(ARMOPT_BUILD_TESTS)
-  # Runs in seconds; exit 0 means the gradient check passed and the target was reached. The top
-  # level enables testing only after this directory, so it is enabled here for this add_test.
+# Every example runs under ctest, each in a few seconds; exit 0 means it reached its goal (the
+# gradient check passed, the solve succeeded, the fit converged).
+if(BUILD_TESTING OR ARMOPT_BUILD_TESTS OR NOT DEFINED ARMOPT_BUILD_TESTS)
   enable_testing()
-  add_test(NAME example_custom_optimizer
-    COMMAND example_custom_optimizer ${CMAKE_CURRENT_BINARY_DIR}/custom_optimizer.csv)
-  set_tests_properties(example_custom_optimizer PROPERTIES LABELS examples TIMEOUT 120)
+  set(example_out ${CMAKE_CURRENT_BINARY_DIR})
+  add_test(NAME example_custom_optimizer COMMAND example_custom_optimizer ${example_out}/custom_optimizer.csv)
+  add_test(NAME example_swing_up COMMAND example_swing_up
+           ${armopt_examples_data}/problems/swing_up_load_limit.json ${example_out}/swing_up_trajectory.csv)
+  add_test(NAME example_min_torque COMMAND example_min_torque ${example_out}/min_torque_trajectory.csv)
+  add_test(NAME example_identify_from_csv COMMAND example_identify_from_csv
+           ${armopt_examples_data}/models/arm3.json ${example_out}/identify_demo_log.csv ${example_out}/fit.json)
+  set_tests_properties(example_custom_optimizer example_swing_up example_min_torque example_identify_from_csv
+                       PROPERTIES LABELS examples TIMEOUT 120 WORKING_DIRECTORY ${example_out})
 endif()

@@ -16,7 +16,7 @@
 // Prints the gradient check (chain rule against central differences), the solution, and how far
 // the RK4 grid's answer is from the accurate adaptive integrator; writes the trajectory (default
 // custom_optimizer.csv: t, q, qd, u on the RK4 grid) for `armopt plot --traj ... --out DIR`.
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
 #include "armopt/dynamics/step.hpp"
@@ -195,7 +195,7 @@ int main(int argc, char** argv) {
       table.row(k).segment(1, 6) = states.col(k).transpose();
       table.row(k).segment(7, 3) = Eigen::Map<const Eigen::RowVector3d>(u.data() + 3 * s);
     }
-    ad::writeCsv(out, {"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"}, table);
+    armopt::core::writeCsv(out, {"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"}, table);
     std::printf("  trajectory written to %s (armopt plot --traj %s --out DIR draws it)\n", out.c_str(), out.c_str());
 
     const bool ok = result > 0 && miss < 1e-6 && gradient_error < 1e-6;

@@ -4,14 +4,14 @@
 //
 // MODEL: the nominal model (default: examples/models/arm3.json), the start of the fit and the
 // values of whatever is not fitted. LOG: columns t, q1..qn, u1..un and optionally qd1..qdn, u held
-// from each row to the next (design.md). Without a LOG the example first records one: a run of an
+// from each row to the next (docs/formats.md). When LOG (default identify_demo_log.csv) does not
+// exist, the example first records one there: a run of an
 // arm whose densities and friction differ from the model's (x1.1, x0.9, x1.1; k 0.35), 10 s at
 // 100 Hz under sum-of-sines torques, with noise of 1 mrad on the angles and 10 mrad/s on the
-// velocities, written to
-// identify_demo_log.csv. FIT (default fit.json): the fit JSON of `armopt identify`.
+// velocities. FIT (default fit.json): the fit JSON of `armopt identify`.
 //
 // The same as `armopt identify --model MODEL --log LOG --out FIT`, from C++.
-#include "armopt/app/fit_file.hpp"
+#include "armopt/identification/fit_file.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
 #include "armopt/identification/estimator.hpp"
@@ -19,6 +19,7 @@
 
 #include <cmath>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <string>
 
@@ -57,13 +58,10 @@ void recordDemoLog(const ad::Model& nominal, const std::string& path) {
 int main(int argc, char** argv) {
   try {
     const std::string model_path = argc > 1 ? argv[1] : std::string(ARMOPT_EXAMPLES_DIR) + "/models/arm3.json";
-    std::string log_path = argc > 2 ? argv[2] : "";
+    const std::string log_path = argc > 2 ? argv[2] : "identify_demo_log.csv";
     const std::string fit_path = argc > 3 ? argv[3] : "fit.json";
     const ad::Model model = ad::loadModel(model_path);
-    if (log_path.empty()) {
-      log_path = "identify_demo_log.csv";
-      recordDemoLog(model, log_path);
-    }
+    if (!std::filesystem::exists(log_path)) recordDemoLog(model, log_path);
 
     // Read the log (refused with the line number if anything is off) and fit every density and
     // one friction coefficient shared by the joints, the noise level estimated from the residuals.
@@ -72,9 +70,9 @@ int main(int argc, char** argv) {
     ai::EstimatorOptions options;  // e.g. options.sigma_q = 1e-3; options.loss = ai::Loss::Huber;
     const ai::FitResult fit = ai::identify(model, log, spec, options);
 
-    const armopt::app::FitContext context{model_path, log_path, options.loss};
-    std::cout << armopt::app::fitReport(fit, log, context);
-    armopt::app::writeFitFile(fit_path, fit, log, context);
+    const armopt::identification::FitContext context{model_path, log_path, options.loss};
+    std::cout << armopt::identification::fitReport(fit, log, context);
+    armopt::identification::writeFitFile(fit_path, fit, log, context);
     std::cout << "wrote " << fit_path << "\n";
 
     // The fitted model, for simulation or control design: fit.model.

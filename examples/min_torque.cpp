@@ -9,15 +9,15 @@
 #include <numbers>
 #include <string>
 
-#include "armopt/app/arm_optimal_control.hpp"
-#include "armopt/app/problem_file.hpp"
+#include "armopt/arm_optimal_control.hpp"
+#include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/dynamics/model.hpp"
 
 int main(int argc, char** argv) {
   const std::string out = argc > 1 ? argv[1] : "min_torque_trajectory.csv";
   try {
     const double pi = std::numbers::pi;
-    armopt::app::ArmProblem p;
+    armopt::arm_optimal_control::ArmProblem p;
     p.source = "min_torque.cpp";
     p.model = armopt::dynamics::loadModel(ARMOPT_EXAMPLES_DIR "/models/arm3.json");
     p.model_source = ARMOPT_EXAMPLES_DIR "/models/arm3.json";
@@ -31,18 +31,18 @@ int main(int argc, char** argv) {
     p.problem.x_upper = (Eigen::VectorXd(6) << inf, inf, inf, 6, 6, 6).finished();
     p.problem.cost = {1.0, 0.0, 0.0};  // effort only
     p.joint_force_limit = p.joint_torque_limit = Eigen::VectorXd::Constant(3, inf);  // no load limits
-    p.transcription.method = "hermite-simpson";
+    p.transcription.method = armopt::optimal_control::Transcription::Method::HermiteSimpson;
     p.transcription.intervals = 50;
 
-    const armopt::app::OptimizeReport r = armopt::app::optimize(p);
+    const armopt::arm_optimal_control::OptimizeReport r = armopt::arm_optimal_control::optimize(p);
     std::printf("N = 50:   %s, J = %.9f, %d iterations, local error %.2e, %.3f s\n", r.result.status.c_str(),
                 r.result.cost, r.iterations, r.local_error, r.solve_seconds);
-    armopt::app::writeTrajectory(out, r.result.trajectory, 3);
+    armopt::arm_optimal_control::writeTrajectory(out, r.result.trajectory, 3);
 
     p.transcription.tolerance = 1e-5;
-    armopt::app::OptimizeOptions o;
+    armopt::arm_optimal_control::OptimizeOptions o;
     o.progress = [](const std::string& line) { std::printf("    %s\n", line.c_str()); };
-    const armopt::app::OptimizeReport refined = armopt::app::optimize(p, o);
+    const armopt::arm_optimal_control::OptimizeReport refined = armopt::arm_optimal_control::optimize(p, o);
     std::printf("refined: %s, J = %.9f on %d intervals, %d iterations in all, local error %.2e, %.3f s\n",
                 refined.result.status.c_str(), refined.result.cost, refined.intervals, refined.iterations,
                 refined.local_error, refined.solve_seconds);

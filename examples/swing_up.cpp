@@ -1,51 +1,47 @@
-// Swing-up of the default 3-link arm (SU-1): from hanging down, x(0) = (0, -pi/2, 0, 0, 0, 0), to
-// x(3 s) = (pi/2, pi/2, 0, 0, 0, 0) with |u| <= (20, 20, 8) N m and |qd| <= 6 rad/s, minimizing
-// the effort integral of u'u, by Hermite-Simpson collocation on 100 intervals and Ipopt.
+// Swing-up of the default 3-link arm with a joint-load limit, from C++ through the installed
+// package: the arm's trajectory optimization as `armopt optimize` runs it.
 //
-//   build/<dir>/examples/swing_up [problem.json] [trajectory.csv]
+//   swing_up [problem.json] [trajectory.csv]
 //
-// Solves the problem file (default: examples/problems/swing_up.json), prints what the summary
-// JSON of `armopt optimize` holds, then tries five initial guesses (this problem has more than
-// one local optimum: 136.1025 from the linear guess, 132.6624 from a swing-back guess), then
-// refines a 25-interval mesh until the local error is below 1e-4.
+// The default problem (problems/swing_up_load_limit.json) is SU-1 — from hanging down,
+// x(0) = (0, -pi/2, 0, 0, 0, 0), to x(3 s) = (pi/2, pi/2, 0, 0, 0, 0) with |u| <= (20, 20, 8) N m
+// and |qd| <= 6 rad/s, minimizing the effort integral of u'u by Hermite-Simpson collocation and
+// Ipopt — with the constraint torque of joint 2 limited to |r_2| <= 7 N m and the mesh refined
+// until the local error is below 1e-4. The result says whether the optimum is physical: its local
+// error against the tolerance, and the joint loads replayed between the nodes (where the NLP does
+// not impose the limit) against the limits.
+#include <cmath>
 #include <cstdio>
 #include <string>
 
-#include "armopt/app/arm_optimal_control.hpp"
-#include "armopt/app/problem_file.hpp"
+#include "armopt/arm_optimal_control.hpp"
+
+namespace aoc = armopt::arm_optimal_control;
 
 int main(int argc, char** argv) {
-  const std::string problem_file = argc > 1 ? argv[1] : ARMOPT_EXAMPLES_DIR "/problems/swing_up.json";
+  const std::string problem_file = argc > 1 ? argv[1] : ARMOPT_EXAMPLES_DIR "/problems/swing_up_load_limit.json";
   const std::string out = argc > 2 ? argv[2] : "swing_up_trajectory.csv";
   try {
-    const armopt::app::ArmProblem problem = armopt::app::loadProblem(problem_file);
+    const aoc::ArmProblem problem = aoc::loadProblem(problem_file);
+    aoc::OptimizeOptions options;
+    options.progress = [](const std::string& line) { std::printf("  %s\n", line.c_str()); };
+    const aoc::OptimizeReport r = aoc::optimize(problem, options);
 
-    const armopt::app::OptimizeReport r = armopt::app::optimize(problem);
-    std::printf("%s, %s %d intervals\n", r.result.status.c_str(), r.method.c_str(), r.intervals);
-    std::printf("  cost J = %.9f (effort integral of u'u)\n", r.result.cost);
-    std::printf("  %d Ipopt iterations, %.2f s, Hessian: %s\n", r.iterations, r.solve_seconds, r.hessian.c_str());
-    std::printf("  local error %.2e (largest over intervals; tolerance %.0e)\n", r.local_error, r.tolerance);
-    std::printf("  resimulation error %.2e (open-loop replay from x(0))\n", r.resimulation_error);
-    std::printf("  peak |u| = (%.3f, %.3f, %.3f) N m\n", r.peak_u(0), r.peak_u(1), r.peak_u(2));
-    armopt::app::writeTrajectory(out, r.result.trajectory, problem.joints());
-    std::printf("  trajectory written to %s\n", out.c_str());
-
-    armopt::app::OptimizeOptions several;
-    several.starts = 5;
-    several.progress = [](const std::string& line) { std::printf("    %s\n", line.c_str()); };
-    std::printf("five initial guesses:\n");
-    const armopt::app::OptimizeReport best = armopt::app::optimize(problem, several);
-    std::printf("  best: start %d (%s), J = %.9f\n", best.start, best.start_description.c_str(), best.result.cost);
-
-    armopt::app::ArmProblem coarse = problem;
-    coarse.transcription.intervals = 25;
-    coarse.transcription.tolerance = 1e-4;
-    armopt::app::OptimizeOptions verbose;
-    verbose.progress = several.progress;
-    std::printf("mesh refinement from 25 intervals to a local error of 1e-4:\n");
-    const armopt::app::OptimizeReport refined = armopt::app::optimize(coarse, verbose);
-    std::printf("  J = %.9f on %d intervals, local error %.2e, %d iterations in all, %.2f s\n", refined.result.cost,
-                refined.intervals, refined.local_error, refined.iterations, refined.solve_seconds);
+    std::printf("status: %s\n", r.result.status.c_str());
+    std::printf("cost: %.12g\n", r.result.cost);
+    std::printf("intervals: %d (%s, %d refinements)\n", r.intervals,
+                std::string(armopt::optimal_control::Transcription::methodName(r.method)).c_str(), r.refinements);
+    std::printf("local error: %.3g (tolerance %.3g: %s)\n", r.local_error, r.tolerance,
+                r.tolerance_met ? "met" : "NOT met");
+    for (int i = 0; i < problem.joints(); ++i) {
+      const double limit = problem.joint_torque_limit(i);
+      if (!std::isfinite(limit)) continue;
+      const double replayed = r.replayed_peak_joint_torque(i);
+      std::printf("joint %d constraint torque |r|: limit %.6g, peak at the nodes %.6g, replayed %.6g (%+.2f %%)\n",
+                  i + 1, limit, r.peak_joint_torque(i), replayed, 100.0 * (replayed / limit - 1.0));
+    }
+    aoc::writeTrajectory(out, r.result.trajectory, problem.joints());
+    std::printf("trajectory written to %s\n", out.c_str());
     return r.result.success ? 0 : 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "swing_up: %s\n", e.what());

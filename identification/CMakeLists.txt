@@ -4,6 +4,8 @@
 file(GLOB identification_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(armopt_identification ${identification_sources})
 add_library(armopt::identification ALIAS armopt_identification)
+set_target_properties(armopt_identification PROPERTIES EXPORT_NAME identification)
+target_compile_features(armopt_identification PUBLIC cxx_std_20)
 target_include_directories(armopt_identification PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
@@ -11,4 +13,4 @@ target_include_directories(armopt_identification PUBLIC
 # need it on their link line (and armopt::dynamics already exposes it). NLopt stays private.
 target_link_libraries(armopt_identification
   PUBLIC armopt::dynamics Ceres::ceres
-  PRIVATE NLopt::nlopt_cxx $<BUILD_INTERFACE:armopt_warnings>)
+  PRIVATE NLopt::nlopt $<BUILD_INTERFACE:armopt_warnings>)

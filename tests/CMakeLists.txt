@@ -16,8 +16,11 @@ function(armopt_module_tests module)
   gtest_discover_tests(armopt_${module}_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${module})
 endfunction()
 
+armopt_module_tests(core armopt::core armopt::dynamics)
 armopt_module_tests(dynamics armopt::dynamics)
 armopt_module_tests(optimal_control armopt::optimal_control armopt::dynamics)
+armopt_module_tests(control armopt::control armopt::dynamics)
+armopt_module_tests(arm_optimal_control armopt::arm_optimal_control armopt::dynamics)
 # identification: as armopt_module_tests, but the Monte Carlo batch (suites named Slow*, dozens of
 # fits) is labelled "slow" as well, so that `ctest -LE slow` leaves it out.
 file(GLOB identification_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/identification/test_*.cpp)
@@ -41,8 +44,8 @@ if(identification_test_sources)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/identification_slow_labels.cmake)
 endif()
 if(ARMOPT_BUILD_APPS)
-  # armopt::app: the optimize tests call the glue (problem files, ArmDynamics, local error) directly.
-  armopt_module_tests(cli armopt::dynamics armopt::app)
+  # armopt::app: the plot tests call the app's gnuplot helpers directly.
+  armopt_module_tests(cli armopt::dynamics armopt::arm_optimal_control armopt::app)
   if(TARGET armopt_cli_tests)
     add_dependencies(armopt_cli_tests armopt)
     target_compile_definitions(armopt_cli_tests PRIVATE ARMOPT_EXE="$<TARGET_FILE:armopt>")
@@ -53,12 +56,20 @@ endif()
 # Eigen's assertions turned into exceptions, so the check is armed inside the library code too.
 add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp
   ${PROJECT_SOURCE_DIR}/dynamics/src/model.cpp
-  ${PROJECT_SOURCE_DIR}/dynamics/src/io.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/io.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/json_reader.cpp
   ${PROJECT_SOURCE_DIR}/dynamics/src/step.cpp)
-target_include_directories(armopt_nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include)
+target_include_directories(armopt_nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include
+  ${PROJECT_SOURCE_DIR}/core/include)
 target_link_libraries(armopt_nomalloc_tests PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Ceres::ceres
   GTest::gtest GTest::gtest_main)
 target_compile_definitions(armopt_nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 target_compile_options(armopt_nomalloc_tests PRIVATE
   -include ${CMAKE_CURRENT_SOURCE_DIR}/nomalloc/eigen_assert_throws.hpp)
 gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)
+
+# The installed package, used as a user would (tests/install/install_and_build_examples.cmake).
+add_test(NAME install_and_build_examples
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+          -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_test -P ${CMAKE_CURRENT_SOURCE_DIR}/install/install_and_build_examples.cmake)
+set_tests_properties(install_and_build_examples PROPERTIES LABELS install TIMEOUT 600)

@@ -3,11 +3,11 @@
 // For every row of S.csv (columns q1..qn, qd1..qdn, u1..un found by name, in any order; other
 // columns ignored; t not needed) the seed's constraint formulation (constraintDynamics) gives the
 // accelerations and the joint reaction loads: columns qdd1..qddn, then fi_x, fi_y, fi_z, ri_1, ri_2
-// for i = 1..n (design.md, "Tables"). The table goes to stdout, or whole to O.csv with --out.
+// for i = 1..n (docs/formats.md, "Tables"). The table goes to stdout, or whole to O.csv with --out.
 #include "armopt/app/command.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/data.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 
 #include <iostream>
@@ -23,6 +23,7 @@ namespace ad = armopt::dynamics;
 struct DynamicsOptions {
   std::string model;
   std::string states;
+  std::string columns;
   std::string out;
 };
 
@@ -35,9 +36,10 @@ std::string indexed(const char* prefix, int i, const char* suffix = "") {
 
 int runDynamics(const DynamicsOptions& o, const armopt::app::GlobalOptions& global) {
   if (!o.out.empty()) armopt::app::requireOutputPath(o.out, "--out");
+  armopt::app::requireDistinctFiles({{"--model", o.model}, {"--states", o.states}}, {{"--out", o.out}});
   const ad::Model model = ad::loadModel(o.model);
   const int n = model.nq();
-  const ad::Table table = ad::readCsv(o.states);
+  const armopt::core::Table table = armopt::core::readCsv(o.states, armopt::app::csvOptions(o.columns));
 
   // The state and input columns, found by name; a column for joint n+1 means the table was made
   // for another arm, which would otherwise be silently misread.
@@ -95,10 +97,10 @@ int runDynamics(const DynamicsOptions& o, const armopt::app::GlobalOptions& glob
       j["values"] = std::move(values);
       armopt::app::printJson(j);
     } else {
-      std::cout << ad::toCsv(names, out) << std::flush;
+      std::cout << armopt::core::toCsv(names, out) << std::flush;
     }
   } else {
-    ad::writeCsv(o.out, names, out);
+    armopt::core::writeCsv(o.out, names, out);
     if (global.json) {
       armopt::app::printJson({{"out", o.out}, {"rows", rows}, {"columns", names}});
     }
@@ -121,10 +123,11 @@ std::function<int()> setupDynamics(CLI::App& parent, armopt::app::GlobalOptions&
                   "write the result here (whole or not at all) instead of stdout; columns qdd1..qddn, then "
                   "fi_x, fi_y, fi_z, ri_1, ri_2 for i = 1..n")
       ->type_name("O.csv");
+  armopt::app::addColumnsOption(*sub, o->columns);
   armopt::app::addJsonFlag(*sub, global);
   sub->footer(
       "Units: rad, rad/s, rad/s^2, N, N m. fi = force of link i-1 on link i in frame i-1; ri = the two "
-      "components S_i^T tau_i of the constraint torque about the pin (design.md).\n");
+      "components S_i^T tau_i of the constraint torque about the pin (docs/formats.md).\n");
   return [o, &global] { return runDynamics(*o, global); };
 }
 

@@ -8,7 +8,7 @@
 // that `armopt simulate --inputs` replays, and reports the predicted standard errors against a
 // plain sum-of-sines input of the same bounds.
 #include "armopt/app/command.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/identification/excite.hpp"
 #include "armopt/identification/parameters.hpp"
@@ -48,12 +48,12 @@ struct ExciteCliOptions {
 
 // "U" (every joint +-U), "U1,..,Un" (+-U_i) or "lo1,hi1,..,lon,hin".
 Eigen::MatrixXd parseBounds(const std::string& text, int n, const std::string& option) {
-  const Eigen::VectorXd v = ad::parseNumberList(text, option);
+  const Eigen::VectorXd v = armopt::core::parseNumberList(text, option);
   Eigen::MatrixXd b(n, 2);
   if (v.size() == 1 || v.size() == n) {
     for (int i = 0; i < n; ++i) {
       const double h = v.size() == 1 ? v[0] : v[i];
-      if (!(h > 0.0)) throw std::invalid_argument(option + ": a symmetric bound must be > 0, got " + ad::formatNumber(h));
+      if (!(h > 0.0)) throw std::invalid_argument(option + ": a symmetric bound must be > 0, got " + armopt::core::formatNumber(h));
       b.row(i) << -h, h;
     }
   } else if (v.size() == 2 * n) {
@@ -61,7 +61,7 @@ Eigen::MatrixXd parseBounds(const std::string& text, int n, const std::string& o
       b.row(i) << v[2 * i], v[2 * i + 1];
       if (!(b(i, 1) > b(i, 0)))
         throw std::invalid_argument(option + ": joint " + std::to_string(i + 1) + " needs lo < hi, got [" +
-                                    ad::formatNumber(b(i, 0)) + ", " + ad::formatNumber(b(i, 1)) + "]");
+                                    armopt::core::formatNumber(b(i, 0)) + ", " + armopt::core::formatNumber(b(i, 1)) + "]");
     }
   } else {
     throw std::invalid_argument(option + ": expected 1, " + std::to_string(n) + " (symmetric) or " +
@@ -114,6 +114,7 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
   }
   armopt::app::requireOutputPath(o.out, "--out");
   if (!o.baseline_out.empty()) armopt::app::requireOutputPath(o.baseline_out, "--baseline-out");
+  armopt::app::requireDistinctFiles({{"--model", o.model}}, {{"--out", o.out}, {"--baseline-out", o.baseline_out}});
 
   const ad::Model model = ad::loadModel(o.model);
   const int n = model.nq();
@@ -123,7 +124,7 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
   if (!o.bounds_u.empty()) e.bounds_u = parseBounds(o.bounds_u, n, "--bounds-u");
   if (!o.bounds_qd.empty()) e.bounds_qd = parseBounds(o.bounds_qd, n, "--bounds-qd");
   if (!o.x0.empty()) {
-    e.x0 = ad::parseNumberList(o.x0, "--x0");
+    e.x0 = armopt::core::parseNumberList(o.x0, "--x0");
     if (e.x0.size() != 2 * n)
       throw std::invalid_argument("--x0: expected " + std::to_string(2 * n) + " numbers (q1..q" + std::to_string(n) +
                                   ", qd1..qd" + std::to_string(n) + "), got " + std::to_string(e.x0.size()));
@@ -145,10 +146,10 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
   Eigen::MatrixXd table(r.t.size(), n + 1);
   table.col(0) = r.t;
   table.rightCols(n) = r.u;
-  ad::writeCsv(o.out, inputColumns(n), table);
+  armopt::core::writeCsv(o.out, inputColumns(n), table);
   if (!o.baseline_out.empty()) {
     table.rightCols(n) = r.baseline_u;
-    ad::writeCsv(o.baseline_out, inputColumns(n), table);
+    armopt::core::writeCsv(o.baseline_out, inputColumns(n), table);
   }
   const Eigen::VectorXd x0 = e.x0.size() ? e.x0 : ai::restState(model);
 
@@ -174,8 +175,8 @@ int runExcite(const ExciteCliOptions& o, const CLI::App& sub, const armopt::app:
     if (!o.baseline_out.empty()) j["baseline_out"] = o.baseline_out;
     armopt::app::printJson(j);
   } else {
-    std::cout << "designed " << ad::formatNumber(o.duration) << " s of torques for " << model.name << " at "
-              << ad::formatNumber(o.rate) << " Hz (" << o.harmonics << " harmonics per joint, " << r.starts
+    std::cout << "designed " << armopt::core::formatNumber(o.duration) << " s of torques for " << model.name << " at "
+              << armopt::core::formatNumber(o.rate) << " Hz (" << o.harmonics << " harmonics per joint, " << r.starts
               << " starts, " << r.evaluations << " evaluations, " << shortNumber(r.solve_seconds) << " s)\n"
               << "start x0 =";
     for (Eigen::Index i = 0; i < x0.size(); ++i) std::cout << (i ? ", " : " ") << shortNumber(x0[i]);

@@ -6,8 +6,8 @@
 // errors, correlations and warnings for what the log does not excite (identification/estimator.hpp).
 // Prints a table (or with --json the fit JSON) and writes the fit JSON with --out.
 #include "armopt/app/command.hpp"
-#include "armopt/app/fit_file.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/identification/fit_file.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/identification/estimator.hpp"
 #include "armopt/identification/log.hpp"
@@ -28,6 +28,7 @@ namespace ad = armopt::dynamics;
 struct IdentifyCliOptions {
   std::string model;
   std::string log;
+  std::string columns;
   std::string fit = "friction,densities";
   double sigma_q = 0.0;
   double sigma_qd = 0.0;
@@ -47,9 +48,10 @@ int runIdentify(const IdentifyCliOptions& o, const CLI::App& sub, const armopt::
     throw std::invalid_argument(std::string("--loss: ") + e.what());
   }
   if (!o.out.empty()) armopt::app::requireOutputPath(o.out, "--out");
+  armopt::app::requireDistinctFiles({{"--model", o.model}, {"--log", o.log}}, {{"--out", o.out}});
   const ad::Model model = ad::loadModel(o.model);
   const ai::FitSpec spec = ai::FitSpec::parse(o.fit, model.nq());
-  const ai::Log log = ai::readLog(o.log, model.nq());
+  const ai::Log log = ai::readLog(o.log, model.nq(), armopt::app::csvOptions(o.columns));
   if (sigma_qd_given && !log.hasVelocities())
     throw std::invalid_argument("--sigma-qd: " + o.log + " has no velocity columns (qd1..qd" +
                                 std::to_string(model.nq()) + ")");
@@ -60,12 +62,12 @@ int runIdentify(const IdentifyCliOptions& o, const CLI::App& sub, const armopt::
   options.sigma_qd = sigma_qd_given ? o.sigma_qd : 0.0;
 
   const ai::FitResult fit = ai::identify(model, log, spec, options);
-  const armopt::app::FitContext context{o.model, o.log, options.loss};
-  if (!o.out.empty()) armopt::app::writeFitFile(o.out, fit, log, context);
+  const armopt::identification::FitContext context{o.model, o.log, options.loss};
+  if (!o.out.empty()) armopt::identification::writeFitFile(o.out, fit, log, context);
   if (global.json) {
-    armopt::app::printJson(armopt::app::fitToJson(fit, log, context));
+    armopt::app::printJson(armopt::identification::fitToJson(fit, log, context));
   } else {
-    std::cout << armopt::app::fitReport(fit, log, context);
+    std::cout << armopt::identification::fitReport(fit, log, context);
     if (!o.out.empty()) std::cout << "wrote " << o.out << "\n";
     std::cout << std::flush;
   }
@@ -101,6 +103,7 @@ std::function<int()> setupIdentify(CLI::App& parent, armopt::app::GlobalOptions&
       ->capture_default_str()
       ->type_name("LOSS");
   sub->add_option("--out", o->out, "the fit (JSON), written whole or not at all")->type_name("fit.json");
+  armopt::app::addColumnsOption(*sub, o->columns);
   armopt::app::addJsonFlag(*sub, global);
   return [o, sub, &global] { return runIdentify(*o, *sub, global); };
 }

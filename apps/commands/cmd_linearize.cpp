@@ -4,7 +4,7 @@
 // classical RK4 step x+ = Phi(x, u, h) with u held (DifferentiableStep). With --json:
 // {"A": [[row], ...], "B": [[row], ...]}, every number with 17 significant digits.
 #include "armopt/app/command.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/step.hpp"
 
@@ -62,12 +62,12 @@ int runLinearize(const LinearizeOptions& o, const armopt::app::GlobalOptions& gl
 
   const ad::Model model = ad::loadModel(o.model);
   const int n = model.nq();
-  const Eigen::VectorXd x = ad::parseNumberList(o.x, "--x");
+  const Eigen::VectorXd x = armopt::core::parseNumberList(o.x, "--x");
   if (x.size() != model.nx())
     throw std::invalid_argument("--x: expected " + std::to_string(model.nx()) + " numbers (q1..q" + std::to_string(n) +
                                 ", qd1..qd" + std::to_string(n) + ") for the " + std::to_string(n) +
                                 "-joint model " + o.model + ", got " + std::to_string(x.size()));
-  const Eigen::VectorXd u = ad::parseNumberList(o.u, "--u");
+  const Eigen::VectorXd u = armopt::core::parseNumberList(o.u, "--u");
   if (u.size() != n)
     throw std::invalid_argument("--u: expected " + std::to_string(n) + " numbers (u1..u" + std::to_string(n) +
                                 ") for the " + std::to_string(n) + "-joint model " + o.model + ", got " +
@@ -89,11 +89,11 @@ int runLinearize(const LinearizeOptions& o, const armopt::app::GlobalOptions& gl
   if (global.json) {
     armopt::app::printJson({{"A", rowsOf(A)}, {"B", rowsOf(B)}});
   } else {
-    std::cout << (o.dt_given ? "one RK4 step x+ = Phi(x, u, h), h = " + ad::formatNumber(o.dt) + " s"
+    std::cout << (o.dt_given ? "one RK4 step x+ = Phi(x, u, h), h = " + armopt::core::formatNumber(o.dt) + " s"
                              : std::string("continuous dynamics xdot = f(x, u)"))
               << ", x = (q, qd), derivatives by " << o.method << "\n";
     std::cout << (o.dt_given ? "x+ = [" : "xdot = [");
-    for (Eigen::Index i = 0; i < value.size(); ++i) std::cout << (i ? ", " : "") << ad::formatNumber(value[i]);
+    for (Eigen::Index i = 0; i < value.size(); ++i) std::cout << (i ? ", " : "") << armopt::core::formatNumber(value[i]);
     std::cout << "]\n";
     printMatrix(o.dt_given ? "A = dPhi/dx" : "A = df/dx", A);
     printMatrix(o.dt_given ? "B = dPhi/du" : "B = df/du", B);

@@ -1,7 +1,7 @@
 // armopt optimize --problem P.json --out traj.csv [--summary S.json] [--starts K] [--guess G.csv]
 //                 [--no-duals] [--ipopt KEY=VALUE]... [--verbose] [--json]
 //
-// Solves the trajectory optimization problem of a problem file (design.md, "Problem file") and
+// Solves the trajectory optimization problem of a problem file (docs/formats.md, "Problem file") and
 // writes the trajectory CSV, beside it the multipliers (traj.duals.json, unless --no-duals; Ipopt
 // only) so that a warm start from traj.csv stays at its optimum, and, when asked, the summary
 // JSON. Prints status, cost, iterations, local error and time (or, with --json, the summary on
@@ -19,33 +19,31 @@
 #include <tuple>
 #include <vector>
 
-#include "armopt/app/arm_optimal_control.hpp"
+#include "armopt/arm_optimal_control.hpp"
 #include "armopt/app/command.hpp"
-#include "armopt/app/problem_file.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/arm_optimal_control/problem_file.hpp"
+#include "armopt/core/io.hpp"
 
 namespace {
 
 using namespace armopt::app;
+using namespace armopt::arm_optimal_control;
 
 struct OptimizeArgs {
   std::string problem, out, summary, guess;
+  std::string columns;
   int starts = 1;
+  int threads = 0;
   unsigned seed = 0;
   bool verbose = false;
   bool no_duals = false;
   std::vector<std::string> ipopt;
 };
 
-std::string format(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
-}
-
 int run(const OptimizeArgs& a, const GlobalOptions& global) {
   OptimizeOptions o;
   o.starts = a.starts;
+  o.threads = a.threads;
   o.seed = a.seed;
   for (const std::string& kv : a.ipopt) {
     const auto eq = kv.find('=');
@@ -61,10 +59,21 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
       throw std::invalid_argument("cannot write " + *f + ": directory " + dir.string() + " does not exist");
   }
   const ArmProblem problem = loadProblem(a.problem);
+  // Nothing this run reads may be overwritten by what it writes, nor one output by another.
+  std::vector<NamedFile> inputs{{"--problem", a.problem}, {"--guess", a.guess}};
+  if (problem.model_source != "inline") inputs.push_back({"the problem's model", problem.model_source});
+  if (!problem.initial_guess.linear()) {
+    inputs.push_back({"the problem's initial_guess", problem.initial_guess.file});
+    inputs.push_back({"the initial_guess's duals", dualsPathFor(problem.initial_guess.file)});
+  }
+  if (!a.guess.empty()) inputs.push_back({"--guess's duals", dualsPathFor(a.guess)});
+  requireDistinctFiles(inputs, {{"--out", a.out},
+                                {"--out's duals", a.no_duals ? std::string() : dualsPathFor(a.out)},
+                                {"--summary", a.summary}});
   armopt::optimal_control::Trajectory guess;
   std::optional<SavedDuals> guess_duals;
   if (!a.guess.empty()) {
-    guess = readTrajectory(a.guess, problem.joints());
+    guess = readTrajectory(a.guess, problem.joints(), csvOptions(a.columns));
     o.guess = &guess;
     const std::string dp = dualsPathFor(a.guess);
     if (std::filesystem::exists(dp)) {
@@ -80,70 +89,28 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
 
   // The files are written whole (temporary name, then rename) even for a failed solve (the
   // duals file then says success: false, and is not used for a warm start).
-  writeTrajectory(a.out, r.trajectory, problem.joints());
-  const bool duals = !a.no_duals && r.lambda.size() == r.constraints && r.constraints > 0;
-  if (duals) writeDuals(dualsPathFor(a.out), rep.method, rep.mesh, r);
-  if (!a.summary.empty()) armopt::dynamics::writeFileAtomically(a.summary, summary.dump(2) + "\n");
+  if (r.iterate != "none") {
+    writeTrajectory(a.out, r.trajectory, problem.joints());
+    const bool duals = !a.no_duals && r.lambda.size() == r.constraints && r.constraints > 0;
+    if (duals) writeDuals(dualsPathFor(a.out), rep.method, rep.mesh, r);
+  }
+  if (!a.summary.empty()) armopt::core::writeFileAtomically(a.summary, summary.dump(2) + "\n");
 
   if (global.json) {
     printJson(summary);
   } else {
-    std::cout << "status: " << r.status << (r.success ? "" : " (not solved)") << "\n"
-              << "cost: " << format("%.12g", r.cost) << "\n"
-              << "duration: " << format("%.12g", r.duration) << " s\n"
-              << "intervals: " << rep.intervals << " (" << rep.method
-              << (rep.refinements ? ", " + std::to_string(rep.refinements) + " refinements" : std::string()) << ")\n"
-              << "iterations: " << rep.iterations << "\n"
-              << "local error: " << format("%.3g", rep.local_error) << "\n"
-              << "resimulation error: " << format("%.3g", rep.resimulation_error) << "\n"
-              << "max defect: " << format("%.3g", r.max_defect) << "\n"
-              << "solve time: " << format("%.3f", rep.solve_seconds) << " s (functions "
-              << format("%.3f", rep.function_seconds) << " s, solver " << format("%.3f", rep.solver_seconds)
-              << " s)\n";
-    if (problem.has_load_limits()) {
-      for (int i = 0; i < problem.joints(); ++i) {
-        for (const auto& [name, limit, node_peak, replayed] :
-             {std::tuple{"|f", problem.joint_force_limit(i), rep.peak_joint_force(i), rep.replayed_peak_joint_force(i)},
-              std::tuple{"|r", problem.joint_torque_limit(i), rep.peak_joint_torque(i),
-                         rep.replayed_peak_joint_torque(i)}}) {
-          if (!std::isfinite(limit)) continue;
-          std::cout << "joint load " << name << i + 1 << "|: limit " << format("%.6g", limit) << ", peak at the nodes "
-                    << format("%.6g", node_peak) << ", along the replayed trajectory " << format("%.6g", replayed)
-                    << "\n";
-        }
-      }
-    }
-    if (!rep.warm_start_note.empty()) std::cout << "warm start: " << rep.warm_start_note << "\n";
-    if (a.starts > 1) std::cout << "best start: " << rep.start << " (" << rep.start_description << ")\n";
-    std::cout.flush();
+    std::cout << optimizeReportText(problem, rep) << std::flush;
   }
-
   if (!r.success) {
-    std::cerr << "armopt optimize: the solve failed: " << r.status << " (" << r.detail << "); wrote the last iterate to "
-              << a.out << (a.summary.empty() ? "" : " and the summary to " + a.summary) << " for inspection only"
+    std::cerr << "armopt optimize: the solve failed: " << r.status << " (" << r.detail << "); "
+              << (r.iterate == "none" ? "the solver had no iterate of its own: wrote none"
+                                      : "wrote the " + r.iterate + " to " + a.out +
+                                            (a.summary.empty() ? "" : " and the summary to " + a.summary) +
+                                            " for inspection only")
               << std::endl;
     return 3;
   }
-  // The NLP imposes load limits at the nodes only; between them the replayed loads may overshoot.
-  for (int i = 0; i < problem.joints(); ++i) {
-    for (const auto& [name, limit, replayed] :
-         {std::tuple{"|f", problem.joint_force_limit(i), rep.replayed_peak_joint_force(i)},
-          std::tuple{"|r", problem.joint_torque_limit(i), rep.replayed_peak_joint_torque(i)}}) {
-      if (std::isfinite(limit) && !(replayed <= limit * (1.0 + 1e-6)))
-        std::cerr << "armopt optimize: warning: joint load " << name << i + 1 << "| reaches "
-                  << format("%.6g", replayed) << " between the nodes (replayed), over its limit "
-                  << format("%.6g", limit) << " by " << format("%.2g", 100.0 * (replayed / limit - 1.0))
-                  << " % (add intervals)" << std::endl;
-    }
-  }
-  if (!(rep.local_error <= rep.tolerance)) {
-    std::cerr << "armopt optimize: warning: local error " << format("%.3g", rep.local_error) << " exceeds "
-              << (rep.tolerance_given ? "transcription.tolerance " : "the default tolerance ")
-              << format("%.3g", rep.tolerance)
-              << (rep.tolerance_given ? " (refinement stopped: pass or interval cap, or a failed pass; see --verbose)"
-                                      : " (add intervals or set transcription.tolerance)")
-              << std::endl;
-  }
+  for (const std::string& w : optimizeWarnings(problem, rep)) std::cerr << "armopt optimize: warning: " << w << std::endl;
   return 0;
 }
 
@@ -164,13 +131,17 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
       "Exit codes: 0 solved; 3 the solver failed (infeasible, limits): the last iterate and the summary "
       "(success: false) are still written for inspection; 1 bad input (nothing written).");
   auto args = std::make_shared<OptimizeArgs>();
-  sub->add_option("--problem", args->problem, "problem file (JSON, design.md \"Problem file\")")->required();
+  sub->add_option("--problem", args->problem, "problem file (JSON, docs/formats.md \"Problem file\")")->required();
   sub->add_option("--out", args->out, "trajectory CSV to write")->required();
   sub->add_option("--summary", args->summary, "summary JSON to write");
   sub->add_option("--starts", args->starts,
                   "initial guesses to try, the best successful one is kept: the problem's, then swing-back-first "
                   "ones, then perturbed ones")
       ->check(CLI::Range(1, 1000));
+  sub->add_option("--threads", args->threads,
+                  "starts solved at once, each in a process of its own (0 = every core, the default); the "
+                  "results are those of solving them one by one")
+      ->check(CLI::Range(0, 256));
   sub->add_option("--seed", args->seed, "seed of the perturbed starts (default 0)");
   sub->add_option("--guess", args->guess,
                   "trajectory CSV (t, q.., qd.., u..) to start from, replacing the problem's initial_guess (its "
@@ -181,6 +152,7 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
                 "do not write the multipliers beside the trajectory (OUT with .csv replaced by .duals.json, "
                 "written by default with Ipopt; a warm start from OUT uses them when they fit its mesh)");
   sub->add_flag("--verbose", args->verbose, "one line per solve (starts, refinements) on stderr");
+  addColumnsOption(*sub, args->columns);
   addJsonFlag(*sub, global);
   return [args, &global] { return run(*args, global); };
 }

@@ -6,6 +6,7 @@
 // by side). Drawn by gnuplot (Debian package gnuplot-nox); all three are written or none.
 #include "armopt/app/command.hpp"
 #include "armopt/app/plot.hpp"
+#include "armopt/arm_optimal_control/trajectory_file.hpp"
 #include "armopt/dynamics/model.hpp"
 
 #include <cstdio>
@@ -19,6 +20,7 @@ namespace ad = armopt::dynamics;
 
 struct PlotCliOptions {
   std::string traj;
+  std::string columns;
   std::string model;
   std::string out;
 };
@@ -26,12 +28,12 @@ struct PlotCliOptions {
 int runPlot(const PlotCliOptions& o, const armopt::app::GlobalOptions& global) {
   // The trajectory CSV does not name its model: without --model it is the default arm.
   const ad::Model model = o.model.empty() ? ad::defaultArm() : ad::loadModel(o.model);
-  const armopt::app::PlotData data = armopt::app::readPlotData(o.traj, model.nq());
-  const armopt::app::PlotResult r = armopt::app::plotTrajectory(model, data, o.out);
-  const double span = data.t[data.rows() - 1] - data.t[0];
+  const armopt::optimal_control::Trajectory data = armopt::arm_optimal_control::readTrajectory(o.traj, model.nq(), armopt::app::csvOptions(o.columns));
+  const armopt::app::PlotResult r = armopt::app::plotTrajectory(model, data, o.traj, o.out);
+  const double span = data.t[data.t.size() - 1] - data.t[0];
   if (global.json) {
     armopt::app::printJson({{"files", r.files},
-                            {"rows", data.rows()},
+                            {"rows", static_cast<int>(data.t.size())},
                             {"knots", r.knots},
                             {"midpoints", r.midpoints},
                             {"duration", span},
@@ -41,7 +43,7 @@ int runPlot(const PlotCliOptions& o, const armopt::app::GlobalOptions& global) {
   }
   char buf[256];
   std::snprintf(buf, sizeof buf, "%s: %d rows (%d knots, %d midpoints), %.6g s, model %s (%d joints)\n",
-                o.traj.c_str(), data.rows(), r.knots, r.midpoints, span, model.name.c_str(), model.nq());
+                o.traj.c_str(), static_cast<int>(data.t.size()), r.knots, r.midpoints, span, model.name.c_str(), model.nq());
   std::cout << buf;
   std::cout << "wrote " << r.files[0] << " (q, qd, u against time)\n";
   std::snprintf(buf, sizeof buf, " (%d frames, one every %.3g s of trajectory time, played in real time)\n", r.frames,
@@ -66,6 +68,7 @@ std::function<int()> setupPlot(CLI::App& parent, armopt::app::GlobalOptions& glo
                   "filmstrip.png, written all or none")
       ->required()
       ->type_name("DIR");
+  armopt::app::addColumnsOption(*sub, o->columns);
   armopt::app::addJsonFlag(*sub, global);
   sub->footer(
       "The animation shows the arm every 0.04 s of trajectory time (25 frames per second; longer delays for "

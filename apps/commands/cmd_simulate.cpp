@@ -1,12 +1,12 @@
 // `armopt simulate --model M --x0 "q..,qd.." [--inputs U.csv] --duration T --rate HZ [--rtol R]
 //  [--noise-q s] [--noise-qd s] [--seed N] --out L.csv [--json]`
 //
-// A log as an experiment would record it (design.md): columns t, q1..qn, qd1..qdn, u1..un at
+// A log as an experiment would record it (docs/formats.md): columns t, q1..qn, qd1..qdn, u1..un at
 // t = 0, 1/HZ, ..., T (inclusive), adaptive DOPRI5 integration of the true dynamics, u from U.csv
 // (columns t, u1..un) held between its rows and past its end (zero-order hold; before its first row
 // the first value), or zero without --inputs; iid Gaussian noise on the recorded q and qd.
 #include "armopt/app/command.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
 
@@ -29,6 +29,7 @@ struct SimulateCliOptions {
   std::string model;
   std::string x0;
   std::string inputs;
+  std::string columns;
   double duration = 0.0;
   double rate = 0.0;
   double rtol = 1e-10;
@@ -70,7 +71,7 @@ std::uint64_t parseSeed(const std::string& text) {
 void requireNonNegative(double value, const std::string& option, const std::string& unit) {
   if (!(value >= 0.0) || !std::isfinite(value))
     throw std::invalid_argument(option + ": must be a finite standard deviation >= 0 (" + unit + "), got " +
-                                ad::formatNumber(value));
+                                armopt::core::formatNumber(value));
 }
 
 int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& global) {
@@ -79,15 +80,16 @@ int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& g
   armopt::app::requirePositive(o.rate, "--rate", "samples per second (Hz)");
   if (!(o.rtol >= 1e-15 && o.rtol < 1.0))
     throw std::invalid_argument("--rtol: must be in [1e-15, 1) (below 1e-15 it is under rounding error), got " +
-                                ad::formatNumber(o.rtol));
+                                armopt::core::formatNumber(o.rtol));
   requireNonNegative(o.noise_q, "--noise-q", "rad");
   requireNonNegative(o.noise_qd, "--noise-qd", "rad/s");
   const std::uint64_t seed = parseSeed(o.seed);
   armopt::app::requireOutputPath(o.out, "--out");
+  armopt::app::requireDistinctFiles({{"--model", o.model}, {"--inputs", o.inputs}}, {{"--out", o.out}});
 
   const ad::Model model = ad::loadModel(o.model);
   const int n = model.nq();
-  const Eigen::VectorXd x0 = ad::parseNumberList(o.x0, "--x0");
+  const Eigen::VectorXd x0 = armopt::core::parseNumberList(o.x0, "--x0");
   if (x0.size() != model.nx())
     throw std::invalid_argument("--x0: expected " + std::to_string(model.nx()) + " numbers (q1..q" +
                                 std::to_string(n) + ", qd1..qd" + std::to_string(n) + ") for the " +
@@ -95,7 +97,7 @@ int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& g
                                 std::to_string(x0.size()));
 
   ad::Input input;
-  if (!o.inputs.empty()) input = ad::Input::zeroOrderHold(ad::readCsv(o.inputs), n);
+  if (!o.inputs.empty()) input = ad::Input::zeroOrderHold(armopt::core::readCsv(o.inputs, armopt::app::csvOptions(o.columns)), n);
 
   ad::SimulateOptions options;
   options.integrator = ad::IntegratorKind::Dopri5;
@@ -192,6 +194,7 @@ std::function<int()> setupSimulate(CLI::App& parent, armopt::app::GlobalOptions&
   sub->add_option("--out", o->out, "the log (CSV: t, q1..qn, qd1..qdn, u1..un), written whole or not at all")
       ->required()
       ->type_name("L.csv");
+  armopt::app::addColumnsOption(*sub, o->columns);
   armopt::app::addJsonFlag(*sub, global);
   return [o, &global] { return runSimulate(*o, global); };
 }

@@ -1,6 +1,8 @@
 #include "armopt/app/plot.hpp"
 
-#include "armopt/dynamics/io.hpp"
+#include "armopt/arm_optimal_control/trajectory_file.hpp"
+
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/kinematics.hpp"
 
 #include <fcntl.h>
@@ -21,8 +23,14 @@ namespace armopt::app {
 
 namespace fs = std::filesystem;
 namespace ad = armopt::dynamics;
+namespace oc = armopt::optimal_control;
 
 namespace {
+
+// 0 at a knot, 1 at a Hermite-Simpson midpoint (all knots without a node column).
+int nodeOf(const oc::Trajectory& d, int row) {
+  return row < static_cast<int>(d.node.size()) ? d.node[static_cast<std::size_t>(row)] : 0;
+}
 
 std::string indexed(const char* prefix, int i) {
   std::string s(prefix);
@@ -140,46 +148,6 @@ const char* const kLinkColours[] = {"#8c8c8c", "#1f77b4", "#ff7f0e", "#2ca02c", 
 
 }  // namespace
 
-PlotData readPlotData(const std::string& path, int joints) {
-  const ad::Table table = ad::readCsv(path);
-  PlotData d;
-  d.source = path;
-  d.t = table.column("t");
-  d.q = table.columns("q", joints);
-  d.qd = table.columns("qd", joints);
-  d.u = table.columns("u", joints);
-  if (table.has(indexed("q", joints + 1)))
-    throw std::invalid_argument(path + ": has a column q" + std::to_string(joints + 1) + " but the model has " +
-                                std::to_string(joints) + " joints (name the trajectory's model with --model)");
-  if (table.rows() < 2)
-    throw std::invalid_argument(path + ": needs at least two rows to plot, has " + std::to_string(table.rows()));
-  ad::requireIncreasing(table, "t");
-  d.node.assign(table.rows(), 0);
-  if (table.has("node")) {
-    const Eigen::VectorXd node = table.column("node");
-    for (int r = 0; r < table.rows(); ++r) {
-      if (node[r] != 0.0 && node[r] != 1.0)
-        throw std::invalid_argument(path + ":" + std::to_string(table.lineOf(r)) +
-                                    ": node must be 0 (knot) or 1 (midpoint), got " + ad::formatNumber(node[r]));
-      d.node[r] = static_cast<int>(node[r]);
-    }
-  }
-  return d;
-}
-
-Eigen::VectorXd interpolateQ(const PlotData& d, double t) {
-  const int last = d.rows() - 1;
-  if (t <= d.t[0]) return d.q.row(0).transpose();
-  if (t >= d.t[last]) return d.q.row(last).transpose();
-  // The row interval holding t: the first row time above t, minus one.
-  const int r = static_cast<int>(std::upper_bound(d.t.data(), d.t.data() + d.rows(), t) - d.t.data()) - 1;
-  const double h = d.t[r + 1] - d.t[r];
-  const double s = (t - d.t[r]) / h;
-  const double h00 = (1 + 2 * s) * (1 - s) * (1 - s), h10 = s * (1 - s) * (1 - s);
-  const double h01 = s * s * (3 - 2 * s), h11 = s * s * (s - 1);
-  return (h00 * d.q.row(r) + h10 * h * d.qd.row(r) + h01 * d.q.row(r + 1) + h11 * h * d.qd.row(r + 1)).transpose();
-}
-
 ArmPose armPose(const ad::Model& model, ad::Data& data, const Eigen::VectorXd& q) {
   ad::forwardKinematics(model, data, q);
   ArmPose pose;
@@ -262,10 +230,10 @@ std::string findGnuplot(const std::string& hint) {
       "ARMOPT_GNUPLOT to the gnuplot executable");
 }
 
-PlotResult plotTrajectory(const ad::Model& model, const PlotData& d, const std::string& out_dir,
-                          const PlotOptions& options) {
-  if (d.joints() != model.nq())
-    throw std::invalid_argument("the trajectory has " + std::to_string(d.joints()) + " joints, the model " +
+PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const std::string& source,
+                          const std::string& out_dir, const PlotOptions& options) {
+  if (d.u.rows() != model.nq() || d.x.rows() != 2 * model.nq())
+    throw std::invalid_argument("the trajectory has " + std::to_string(d.u.rows()) + " joints, the model " +
                                 std::to_string(model.nq()));
   // Everything that can be checked before gnuplot runs is checked first.
   if (out_dir.empty()) throw std::invalid_argument("--out: empty directory name");
@@ -280,10 +248,10 @@ PlotResult plotTrajectory(const ad::Model& model, const PlotData& d, const std::
   const std::string gnuplot = findGnuplot(options.gnuplot);
 
   const int n = model.nq();
-  const int rows = d.rows();
+  const int rows = static_cast<int>(d.t.size());
   const double t0 = d.t[0], t1 = d.t[rows - 1];
   PlotResult result;
-  for (int v : d.node) (v ? result.midpoints : result.knots)++;
+  for (int r = 0; r < rows; ++r) (nodeOf(d, r) ? result.midpoints : result.knots)++;
 
   TempDir tmp;
   const fs::path& dir = tmp.path();
@@ -293,9 +261,9 @@ PlotResult plotTrajectory(const ad::Model& model, const PlotData& d, const std::
     std::ostringstream dat;
     for (int r = 0; r < rows; ++r) {
       dat << num(d.t[r]);
-      for (const Eigen::MatrixXd* m : {&d.q, &d.qd, &d.u})
-        for (int j = 0; j < n; ++j) dat << ' ' << num((*m)(r, j));
-      dat << ' ' << d.node[r] << '\n';
+      for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
+      for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
+      dat << ' ' << nodeOf(d, r) << '\n';
     }
     writeText(dir / "traj.dat", dat.str());
     const int node_col = 2 + 3 * n;
@@ -303,7 +271,7 @@ PlotResult plotTrajectory(const ad::Model& model, const PlotData& d, const std::
     gp << "set terminal pngcairo size 1000,1000 font 'Sans,10' noenhanced\n"
        << "set output 'trajectory.png'\n"
        << "set multiplot layout 3,1 title "
-       << quoted(fs::path(d.source).filename().string() + ": " + std::to_string(result.knots) + " knots" +
+       << quoted(fs::path(source).filename().string() + ": " + std::to_string(result.knots) + " knots" +
                  (result.midpoints
                       ? ", " + std::to_string(result.midpoints) + " midpoints (filled: knot, open: midpoint)"
                       : std::string()))
@@ -376,14 +344,14 @@ PlotResult plotTrajectory(const ad::Model& model, const PlotData& d, const std::
   };
   std::string snap_skel;
   for (int k = 0; k < frames; ++k) {
-    const ArmPose pose = armPose(model, data, interpolateQ(d, frame_t[k]));
+    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, frame_t[k]));
     writePose(pose, "f" + std::to_string(k) + ".dat");
     skel << skeletonBlock(pose) << "\n\n";
     const Eigen::Vector3d& p = pose.skeleton.back();
     tip << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << '\n';
   }
   for (int s = 0; s < snapshots; ++s) {
-    const ArmPose pose = armPose(model, data, interpolateQ(d, snap_t[s]));
+    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, snap_t[s]));
     writePose(pose, "s" + std::to_string(s) + ".dat");
     snap_skel += skeletonBlock(pose) + "\n\n";
   }

@@ -1,227 +1,162 @@
 #include "armopt/dynamics/model.hpp"
 
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"  // writeFileAtomically
+#include "armopt/core/json_reader.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <charconv>
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <set>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace armopt::dynamics {
 namespace {
 
 using json = nlohmann::json;
+using core::JsonReader;
 
 // Distance from the pin to the joint axis line through `a` above which a model is refused.
 constexpr double kPinLineTolerance = 1e-9;
 
-[[noreturn]] void fail(const std::string& source, const std::string& what) {
-  throw std::invalid_argument(source + ": " + what);
+// Users count links and joints from 1, JSON paths from 0: "links[1].size" gets " (link 2)",
+// "friction[2]" gets " (joint 3)".
+std::string linkNote(std::string_view key) {
+  for (const auto& [prefix, word] : {std::pair{std::string_view("links["), " (link "},
+                                     std::pair{std::string_view("friction["), " (joint "}}) {
+    if (!key.starts_with(prefix)) continue;
+    std::size_t index = 0;
+    const char* first = key.data() + prefix.size();
+    const auto [end, ec] = std::from_chars(first, key.data() + key.size(), index);
+    if (ec == std::errc() && end != first) return word + std::to_string(index + 1) + ")";
+  }
+  return "";
 }
 
-std::string linkKey(int i, const std::string& key) {
-  return "links[" + std::to_string(i) + "]." + key + " (link " + std::to_string(i + 1) + ")";
+JsonReader modelReader(const std::string& source) { return JsonReader(source, linkNote); }
+
+std::string linkKey(int i, std::string_view name) {
+  return JsonReader::member(JsonReader::element("links", static_cast<std::size_t>(i)), name);
 }
 
-double number(const json& j, const std::string& source, const std::string& key) {
-  if (!j.is_number()) fail(source, "'" + key + "' must be a number");
-  const double v = j.get<double>();
-  if (!std::isfinite(v)) fail(source, "'" + key + "' must be finite");
-  return v;
+// A number as a message shows it: the shortest text that reads back to it, or nan / inf.
+std::string show(double v) {
+  if (std::isnan(v)) return "nan";
+  if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+  return json(v).dump();
 }
 
-// "links[1].size (link 2)", 0 -> "links[1].size[0] (link 2)".
-std::string elementKey(const std::string& key, int k) {
-  const std::string index = "[" + std::to_string(k) + "]";
-  const auto suffix = key.find(" (");
-  return suffix == std::string::npos ? key + index : key.substr(0, suffix) + index + key.substr(suffix);
+std::string frictionKey(const Model& m, std::size_t k) {
+  return m.friction.size() == 1 ? std::string("friction") : JsonReader::element("friction", k);
 }
 
-Eigen::Vector3d vector3(const json& j, const std::string& source, const std::string& key) {
-  if (!j.is_array() || j.size() != 3) fail(source, "'" + key + "' must be an array of 3 numbers");
-  Eigen::Vector3d v;
-  for (int k = 0; k < 3; ++k) v[k] = number(j[k], source, elementKey(key, k));
-  return v;
-}
-
-void checkKeys(const json& j, const std::set<std::string>& known, const std::string& source,
-               const std::string& where) {
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    if (!known.count(it.key())) {
-      std::string list;
-      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
-      fail(source, "unknown key '" + it.key() + "'" + where + " (known: " + list + ")");
+// The checks of Model::validate, reported in the name of `r` (the file's when loading, so that
+// the message names the file).
+void checkModel(const Model& m, const JsonReader& r) {
+  if (m.links.empty()) r.fail("links", "must hold at least one link");
+  if (!std::isfinite(m.gravity)) r.fail("gravity", "must be finite, got " + show(m.gravity));
+  if (m.friction.size() != 1 && m.friction.size() != m.links.size())
+    r.fail("friction", "must be one number or one per joint (" + std::to_string(m.links.size()) + "), got " +
+                           std::to_string(m.friction.size()));
+  for (std::size_t k = 0; k < m.friction.size(); ++k)
+    if (!std::isfinite(m.friction[k]) || m.friction[k] < 0.0)
+      r.fail(frictionKey(m, k), "must be finite and >= 0, got " + show(m.friction[k]));
+  for (int i = 0; i < m.nq(); ++i) {
+    const Link& l = m.links[static_cast<std::size_t>(i)];
+    if (!std::isfinite(l.density) || l.density <= 0.0)
+      r.fail(linkKey(i, "density"), "must be positive, got " + show(l.density));
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(l.size[k]) || l.size[k] <= 0.0)
+        r.fail(JsonReader::element(linkKey(i, "size"), static_cast<std::size_t>(k)),
+               "must be positive, got " + show(l.size[k]));
+    if (!l.axis.allFinite() || std::abs(l.axis.norm() - 1.0) > 1e-12) r.fail(linkKey(i, "axis"), "must be a unit vector");
+    if (!l.a.allFinite()) r.fail(linkKey(i, "a"), "must be finite");
+    if (!l.b.allFinite()) r.fail(linkKey(i, "b"), "must be finite");
+    if (!l.pin.allFinite()) r.fail(linkKey(i, "pin"), "must be finite");
+    const Eigen::Vector3d off = (l.pin - l.a) - l.axis * l.axis.dot(l.pin - l.a);
+    if (off.norm() > kPinLineTolerance) {
+      std::ostringstream os;
+      os << "is " << off.norm()
+         << " m from the joint axis line through 'a' (at most 1e-9 allowed): a pin off the axis "
+            "would not describe a revolute joint about 'axis'";
+      r.fail(linkKey(i, "pin"), os.str());
     }
   }
+}
+
+// The axis divided by its length. An axis that is already unit to rounding (as every saved one
+// is) is kept as written: dividing it by its computed norm again would move it by an ulp, and a
+// saved model would not load back exactly.
+Eigen::Vector3d unitAxis(const Eigen::Vector3d& axis, const JsonReader& r, const std::string& key) {
+  const double largest = axis.cwiseAbs().maxCoeff();
+  if (!(largest > 0.0)) r.fail(key, "must be a non-zero vector");
+  if (std::abs(axis.norm() - 1.0) <= 4 * std::numeric_limits<double>::epsilon()) return axis;
+  // Scaled first, entry by entry, by the power of two of its largest entry (exact), so that the
+  // squares in the norm neither overflow ([1e200, 0, 0]) nor underflow ([1e-200, 0, 0]); where
+  // they would not have, the result is the same bit for bit.
+  const int exponent = std::ilogb(largest);
+  const Eigen::Vector3d scaled = axis.unaryExpr([exponent](double v) { return std::scalbn(v, -exponent); });
+  return scaled / scaled.norm();
+}
+
+Link linkFromJson(const json& lj, const JsonReader& r, int i) {
+  const std::string key = JsonReader::element("links", static_cast<std::size_t>(i));
+  r.knownKeys(lj, key, {"density", "size", "axis", "a", "b", "pin"});
+  Link l;
+  l.density = r.positive(r.required(lj, key, "density"), linkKey(i, "density"));
+  const std::string size_key = linkKey(i, "size");
+  const json& size = r.array(r.required(lj, key, "size"), size_key, 3);
+  for (std::size_t k = 0; k < 3; ++k)
+    l.size[static_cast<Eigen::Index>(k)] = r.positive(size[k], JsonReader::element(size_key, k));
+  const std::string axis_key = linkKey(i, "axis");
+  l.axis = unitAxis(r.vector(r.required(lj, key, "axis"), axis_key, 3), r, axis_key);
+  l.a = r.vector(r.required(lj, key, "a"), linkKey(i, "a"), 3);
+  l.b = r.vector(r.required(lj, key, "b"), linkKey(i, "b"), 3);
+  if (lj.contains("pin")) {
+    l.pin = r.vector(lj["pin"], linkKey(i, "pin"), 3);
+    l.pin_given = true;
+  } else {
+    l.pin = l.a;
+  }
+  return l;
+}
+
+// One number for every joint, or a list of one per joint.
+std::vector<double> frictionFromJson(const json& f, const JsonReader& r, std::size_t joints) {
+  if (!f.is_array()) return {r.nonNegative(f, "friction")};
+  if (f.size() != joints)
+    r.fail("friction", "expected one number, or a list of one per joint (" + std::to_string(joints) + "), got " +
+                           JsonReader::describe(f));
+  std::vector<double> out;
+  for (std::size_t k = 0; k < f.size(); ++k) out.push_back(r.nonNegative(f[k], JsonReader::element("friction", k)));
+  return out;
 }
 
 }  // namespace
 
-void Model::validate() const {
-  const std::string src = "model '" + name + "'";
-  if (links.empty()) fail(src, "'links' must hold at least one link");
-  if (!std::isfinite(gravity)) fail(src, "'gravity' must be finite");
-  if (friction.size() != 1 && friction.size() != links.size())
-    fail(src, "'friction' must be one number or one per joint (" + std::to_string(links.size()) +
-                  "), got " + std::to_string(friction.size()));
-  for (std::size_t k = 0; k < friction.size(); ++k)
-    if (!std::isfinite(friction[k]) || friction[k] < 0.0)
-      fail(src, "'friction' entries must be finite and >= 0 (entry " + std::to_string(k + 1) + ")");
-  for (int i = 0; i < nq(); ++i) {
-    const Link& l = links[i];
-    if (!std::isfinite(l.density) || l.density <= 0.0) fail(src, linkKey(i, "density") + " must be positive");
-    for (int k = 0; k < 3; ++k)
-      if (!std::isfinite(l.size[k]) || l.size[k] <= 0.0) fail(src, linkKey(i, "size") + " entries must be positive");
-    if (!l.axis.allFinite() || std::abs(l.axis.norm() - 1.0) > 1e-12)
-      fail(src, linkKey(i, "axis") + " must be a unit vector");
-    if (!l.a.allFinite()) fail(src, linkKey(i, "a") + " must be finite");
-    if (!l.b.allFinite()) fail(src, linkKey(i, "b") + " must be finite");
-    if (!l.pin.allFinite()) fail(src, linkKey(i, "pin") + " must be finite");
-    const Eigen::Vector3d off = (l.pin - l.a) - l.axis * l.axis.dot(l.pin - l.a);
-    if (off.norm() > kPinLineTolerance) {
-      std::ostringstream os;
-      os << linkKey(i, "pin") << " is " << off.norm()
-         << " m from the joint axis line through 'a' (at most 1e-9 allowed): a pin off the axis "
-            "would not describe a revolute joint about 'axis'";
-      fail(src, os.str());
-    }
-  }
-}
+void Model::validate() const { checkModel(*this, modelReader("model '" + name + "'")); }
 
 Model modelFromJson(const json& j, const std::string& source) {
-  if (!j.is_object()) fail(source, "a model must be a JSON object");
-  checkKeys(j, {"name", "gravity", "friction", "links"}, source, "");
+  const JsonReader r = modelReader(source);
+  // Every key but the name is required: a model that forgot its gravity or friction would
+  // otherwise simulate with a default nobody chose.
+  r.knownKeys(j, "", {"name", "gravity", "friction", "links"});
   Model m;
-  if (j.contains("name")) {
-    if (!j["name"].is_string()) fail(source, "'name' must be a string");
-    m.name = j["name"].get<std::string>();
-  }
-  if (j.contains("gravity")) m.gravity = number(j["gravity"], source, "gravity");
-  if (!j.contains("links")) fail(source, "missing key 'links'");
-  const json& links = j["links"];
-  if (!links.is_array() || links.empty()) fail(source, "'links' must be a non-empty array");
-  for (std::size_t idx = 0; idx < links.size(); ++idx) {
-    const int i = static_cast<int>(idx);
-    const json& lj = links[idx];
-    if (!lj.is_object())
-      fail(source, "links[" + std::to_string(i) + "] (link " + std::to_string(i + 1) + ") must be an object");
-    checkKeys(lj, {"density", "size", "axis", "a", "b", "pin"}, source,
-              " in links[" + std::to_string(i) + "] (link " + std::to_string(i + 1) + ")");
-    Link l;
-    for (const char* key : {"density", "size", "axis", "a", "b"})
-      if (!lj.contains(key)) fail(source, "missing key " + linkKey(i, key));
-    l.density = number(lj["density"], source, linkKey(i, "density"));
-    if (l.density <= 0.0) fail(source, linkKey(i, "density") + " must be positive");
-    l.size = vector3(lj["size"], source, linkKey(i, "size"));
-    if ((l.size.array() <= 0.0).any()) fail(source, linkKey(i, "size") + " entries must be positive");
-    const Eigen::Vector3d axis = vector3(lj["axis"], source, linkKey(i, "axis"));
-    const double axis_norm = axis.norm();
-    if (!(axis_norm > 0.0)) fail(source, linkKey(i, "axis") + " must be a non-zero vector");
-    // An axis that is already unit to rounding (as every saved one is) is kept as written:
-    // dividing it by its computed norm again would move it by an ulp, and a saved model would
-    // not load back exactly.
-    l.axis = std::abs(axis_norm - 1.0) <= 4 * std::numeric_limits<double>::epsilon() ? axis : Eigen::Vector3d(axis / axis_norm);
-    l.a = vector3(lj["a"], source, linkKey(i, "a"));
-    l.b = vector3(lj["b"], source, linkKey(i, "b"));
-    if (lj.contains("pin")) {
-      l.pin = vector3(lj["pin"], source, linkKey(i, "pin"));
-      l.pin_given = true;
-    } else {
-      l.pin = l.a;
-    }
-    m.links.push_back(l);
-  }
-  if (j.contains("friction")) {
-    const json& f = j["friction"];
-    m.friction.clear();
-    if (f.is_array()) {
-      if (f.size() != m.links.size())
-        fail(source, "'friction' as an array needs one entry per joint (" +
-                         std::to_string(m.links.size()) + "), got " + std::to_string(f.size()));
-      for (std::size_t k = 0; k < f.size(); ++k) {
-        const std::string key = "friction[" + std::to_string(k) + "] (joint " + std::to_string(k + 1) + ")";
-        m.friction.push_back(number(f[k], source, key));
-        if (m.friction.back() < 0.0) fail(source, "'" + key + "' must be >= 0");
-      }
-    } else {
-      m.friction.push_back(number(f, source, "friction"));
-      if (m.friction.back() < 0.0) fail(source, "'friction' must be >= 0");
-    }
-  }
-  try {
-    m.validate();
-  } catch (const std::invalid_argument& e) {
-    // Re-issue with the file's name in front of the message.
-    std::string msg = e.what();
-    const std::string prefix = "model '" + m.name + "': ";
-    if (msg.rfind(prefix, 0) == 0) msg = msg.substr(prefix.size());
-    fail(source, msg);
-  }
+  if (j.contains("name")) m.name = r.string(j["name"], "name");
+  m.gravity = r.number(r.required(j, "", "gravity"), "gravity");
+  const json& links = r.array(r.required(j, "", "links"), "links");
+  if (links.empty()) r.fail("links", "must hold at least one link");
+  for (std::size_t i = 0; i < links.size(); ++i) m.links.push_back(linkFromJson(links[i], r, static_cast<int>(i)));
+  m.friction = frictionFromJson(r.required(j, "", "friction"), r, m.links.size());
+  checkModel(m, r);
   return m;
 }
 
-Model loadModel(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(path + ": cannot open model file");
-  // The parser's position as a key path (e.g. links[1].density), so that an error the parser
-  // raises itself -- a number too large for a double, such as 1e999 -- names the key and the link.
-  struct Level {
-    bool array;
-    int index;
-    std::string key;
-  };
-  std::vector<Level> levels;
-  auto track = [&levels](int, json::parse_event_t event, json& parsed) {
-    auto nextElement = [&levels] {
-      if (!levels.empty() && levels.back().array) ++levels.back().index;
-    };
-    switch (event) {
-      case json::parse_event_t::object_start: nextElement(); levels.push_back({false, -1, ""}); break;
-      case json::parse_event_t::array_start: nextElement(); levels.push_back({true, -1, ""}); break;
-      case json::parse_event_t::object_end:
-      case json::parse_event_t::array_end:
-        if (!levels.empty()) levels.pop_back();
-        break;
-      case json::parse_event_t::key:
-        if (!levels.empty() && parsed.is_string()) levels.back().key = parsed.get<std::string>();
-        break;
-      case json::parse_event_t::value: nextElement(); break;
-    }
-    return true;
-  };
-  auto where = [&levels] {
-    std::string p;
-    for (std::size_t k = 0; k < levels.size(); ++k) {
-      const bool last = k + 1 == levels.size();
-      if (levels[k].array)
-        p += "[" + std::to_string(levels[k].index + (last ? 1 : 0)) + "]";  // the element being read
-      else
-        p += (p.empty() ? "" : ".") + levels[k].key;
-    }
-    if (p.rfind("links[", 0) == 0) {
-      const auto close = p.find(']');
-      const int link = std::stoi(p.substr(6, close - 6)) + 1;
-      p += " (link " + std::to_string(link) + ")";
-    }
-    return p;
-  };
-  json j;
-  try {
-    j = json::parse(in, track);
-  } catch (const json::parse_error& e) {
-    throw std::invalid_argument(path + ": not valid JSON (" + std::string(e.what()) + ")");
-  } catch (const json::exception& e) {
-    throw std::invalid_argument(path + ": not valid JSON at '" + where() + "' (" + std::string(e.what()) +
-                                "): numbers must be finite doubles");
-  }
-  return modelFromJson(j, path);
-}
+Model loadModel(const std::string& path) { return modelFromJson(core::readJsonFile(path, linkNote), path); }
 
 json modelToJson(const Model& model) {
   json j;
@@ -249,7 +184,7 @@ json modelToJson(const Model& model) {
 
 void saveModel(const Model& model, const std::string& path) {
   model.validate();
-  writeFileAtomically(path, modelToJson(model).dump(2) + "\n");
+  core::writeFileAtomically(path, modelToJson(model).dump(2) + "\n");
 }
 
 Model defaultArm() {

@@ -11,6 +11,15 @@
 #include <utility>
 
 namespace armopt::dynamics {
+
+using core::Dopri5;
+using core::Dopri5Options;
+using core::formatNumber;
+using core::requireIncreasing;
+using core::RungeKutta4;
+using core::Table;
+using core::writeCsv;
+
 namespace {
 
 // "u" + "3" -> "u3" (appending avoids GCC 12's false -Wrestrict on const char* + std::string).

@@ -1,5 +1,7 @@
 #include "armopt/dynamics/step.hpp"
 
+#include "armopt/core/differences.hpp"
+
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/data.hpp"
@@ -179,12 +181,8 @@ void DifferentiableStep::setParameters(const Eigen::Ref<const Eigen::VectorXd>& 
 }
 
 double DifferentiableStep::differenceStep(double z, DerivativeMethod method) {
-  static const double central = std::cbrt(std::numeric_limits<double>::epsilon());
-  static const double forward = std::sqrt(std::numeric_limits<double>::epsilon());
-  const double h = (method == DerivativeMethod::Forward ? forward : central) * std::max(1.0, std::abs(z));
-  // Make the step exactly representable so the divided difference uses the true spacing.
-  volatile double zh = z + h;
-  return zh - z;
+  return core::differenceStep(z, method == DerivativeMethod::Forward ? core::DifferenceKind::Forward
+                                                                     : core::DifferenceKind::Central);
 }
 
 void DifferentiableStep::requireSizes(const Eigen::Ref<const Eigen::VectorXd>& x,

@@ -14,7 +14,7 @@ std::string name(const char* prefix, int index) {
 
 }  // namespace
 
-Log logFromTable(const dynamics::Table& table, int joints) {
+Log logFromTable(const core::Table& table, int joints) {
   if (joints < 1) throw std::invalid_argument("log: the arm needs at least one joint");
   const std::string& src = table.source;
   const std::string need = "a log needs columns t, q1..q" + std::to_string(joints) + ", u1..u" +
@@ -39,7 +39,7 @@ Log logFromTable(const dynamics::Table& table, int joints) {
                                   std::to_string(joints) + " joints: is this a log of another arm?");
   if (table.rows() < 2)
     throw std::invalid_argument(src + ": a log needs at least two rows, this one has " + std::to_string(table.rows()));
-  dynamics::requireIncreasing(table, "t");
+  core::requireIncreasing(table, "t");
 
   Log log;
   log.source = src;
@@ -58,7 +58,9 @@ Log logFromTable(const dynamics::Table& table, int joints) {
   return log;
 }
 
-Log readLog(const std::string& path, int joints) { return logFromTable(dynamics::readCsv(path), joints); }
+Log readLog(const std::string& path, int joints, const core::CsvOptions& options) {
+  return logFromTable(core::readCsv(path, options), joints);
+}
 
 Log logFromSimulation(const dynamics::SimulationLog& simulation, bool with_velocities) {
   Log log;
@@ -86,7 +88,7 @@ void writeLog(const std::string& path, const Log& log) {
     c += n;
   }
   m.middleCols(c, n) = log.u;
-  dynamics::writeCsv(path, names, m);
+  core::writeCsv(path, names, m);
 }
 
 }  // namespace armopt::identification

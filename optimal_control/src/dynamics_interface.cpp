@@ -1,8 +1,6 @@
 #include "armopt/optimal_control/dynamics_interface.hpp"
 
-#include <algorithm>
-#include <cmath>
-#include <limits>
+#include "armopt/core/differences.hpp"
 
 namespace armopt::optimal_control {
 namespace {
@@ -10,17 +8,16 @@ namespace {
 // H = sum_k lambda_k d2 y_k/dz2 by central differences of the Jacobian [Jx Ju] of y(x, u),
 // column by column, then symmetrized. jac(x, u, Jx, Ju) evaluates the Jacobian.
 template <class Jac>
-void central_difference_hessian(const ConstVectorRef& x, const ConstVectorRef& u,
+void centralDifferenceHessian(const ConstVectorRef& x, const ConstVectorRef& u,
                                 const ConstVectorRef& lambda, MatrixRef H, Jac&& jac) {
   const Eigen::Index nx = x.size(), nu = u.size(), ny = lambda.size();
-  const double rel = std::cbrt(std::numeric_limits<double>::epsilon());
   Eigen::VectorXd xp = x, up = u, xm = x, um = u;
   Eigen::MatrixXd Jxp(ny, nx), Jup(ny, nu), Jxm(ny, nx), Jum(ny, nu);
   for (Eigen::Index i = 0; i < nx + nu; ++i) {
     double& cp = i < nx ? xp(i) : up(i - nx);
     double& cm = i < nx ? xm(i) : um(i - nx);
     const double c = cp;
-    const double step = rel * std::max(1.0, std::abs(c));
+    const double step = core::differenceStep(c);
     cp = c + step;
     cm = c - step;
     const double h2 = cp - cm;  // the step actually taken
@@ -40,19 +37,19 @@ void central_difference_hessian(const ConstVectorRef& x, const ConstVectorRef& u
 void ContinuousDynamics::hessian(const ConstVectorRef& x, const ConstVectorRef& u,
                                  const ConstVectorRef& lambda, MatrixRef H) const {
   Eigen::VectorXd xdot(nx());
-  central_difference_hessian(x, u, lambda, H,
+  centralDifferenceHessian(x, u, lambda, H,
                              [&](const Eigen::VectorXd& xx, const Eigen::VectorXd& uu,
                                  Eigen::MatrixXd& A, Eigen::MatrixXd& B) { jacobian(xx, uu, xdot, A, B); });
 }
 
-BoolMatrix ContinuousDynamics::jacobian_pattern() const {
+BoolMatrix ContinuousDynamics::jacobianPattern() const {
   return BoolMatrix::Constant(nx(), nx() + nu(), true);
 }
 
 void PathConstraint::hessian(const ConstVectorRef& x, const ConstVectorRef& u,
                              const ConstVectorRef& lambda, MatrixRef H) const {
   Eigen::VectorXd g(ng());
-  central_difference_hessian(x, u, lambda, H,
+  centralDifferenceHessian(x, u, lambda, H,
                              [&](const Eigen::VectorXd& xx, const Eigen::VectorXd& uu,
                                  Eigen::MatrixXd& Gx, Eigen::MatrixXd& Gu) { jacobian(xx, uu, g, Gx, Gu); });
 }

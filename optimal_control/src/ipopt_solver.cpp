@@ -1,6 +1,8 @@
 #include "armopt/optimal_control/ipopt_solver.hpp"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -9,6 +11,7 @@
 
 #include <IpIpoptApplication.hpp>
 #include <IpIpoptData.hpp>
+#include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 
@@ -83,18 +86,18 @@ class TranscriptionNlp : public Ipopt::TNLP {
       : tr_(tr), z0_(z0), duals_(duals), g_scaling_(std::move(g_scaling)), exact_hessian_(exact_hessian) {}
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& index_style) override {
-    n = tr_.num_variables();
-    m = tr_.num_constraints();
-    nnz_jac_g = static_cast<Index>(tr_.jacobian_rows().size());
-    nnz_h_lag = exact_hessian_ ? static_cast<Index>(tr_.hessian_rows().size()) : 0;
+    n = tr_.numVariables();
+    m = tr_.numConstraints();
+    nnz_jac_g = static_cast<Index>(tr_.jacobianRows().size());
+    nnz_h_lag = exact_hessian_ ? static_cast<Index>(tr_.hessianRows().size()) : 0;
     index_style = C_STYLE;
     return true;
   }
 
   bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l, Number* g_u) override {
     Map zl(x_l, n), zu(x_u, n), gl(g_l, m), gu(g_u, m);
-    tr_.variable_bounds(zl, zu);
-    tr_.constraint_bounds(gl, gu);
+    tr_.variableBounds(zl, zu);
+    tr_.constraintBounds(gl, gu);
     zl = zl.unaryExpr(&ipopt_bound);
     zu = zu.unaryExpr(&ipopt_bound);
     gl = gl.unaryExpr(&ipopt_bound);
@@ -113,7 +116,7 @@ class TranscriptionNlp : public Ipopt::TNLP {
 
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L, Number* z_U, Index m,
                           bool init_lambda, Number* lambda) override {
-    // Ipopt asks for multipliers only with warm_start_init_point, which solve_ipopt sets only
+    // Ipopt asks for multipliers only with warm_start_init_point, which solveIpopt sets only
     // when it has them.
     if ((init_z || init_lambda) && duals_ == nullptr) return false;
     if (init_x) Map(x, n) = z0_;
@@ -125,38 +128,54 @@ class TranscriptionNlp : public Ipopt::TNLP {
     return true;
   }
 
-  bool eval_f(Index n, const Number* x, bool /*new_x*/, Number& obj_value) override {
+  bool eval_f(Index n, const Number* x, bool new_x, Number& obj_value) override {
+    if (new_x) last_x_ = ConstMap(x, n);
     return guarded([&] { obj_value = tr_.cost(ConstMap(x, n)); });
   }
 
   bool eval_grad_f(Index n, const Number* x, bool /*new_x*/, Number* grad_f) override {
-    return guarded([&] { tr_.cost_gradient(ConstMap(x, n), Map(grad_f, n)); });
+    return guarded([&] { tr_.costGradient(ConstMap(x, n), Map(grad_f, n)); });
   }
 
-  bool eval_g(Index n, const Number* x, bool /*new_x*/, Index m, Number* g) override {
+  bool eval_g(Index n, const Number* x, bool new_x, Index m, Number* g) override {
+    if (new_x) last_x_ = ConstMap(x, n);
     return guarded([&] { tr_.constraints(ConstMap(x, n), Map(g, m)); });
+  }
+
+  // Called once per accepted iterate; the point evaluated last is the one just accepted (the line
+  // search evaluates the trial point it accepts last). Kept for a stop without finalize_solution.
+  bool intermediate_callback(Ipopt::AlgorithmMode /*mode*/, Index /*iter*/, Number /*obj_value*/, Number /*inf_pr*/,
+                             Number /*inf_du*/, Number /*mu*/, Number /*d_norm*/, Number /*regularization_size*/,
+                             Number /*alpha_du*/, Number /*alpha_pr*/, Index /*ls_trials*/,
+                             const Ipopt::IpoptData* /*ip_data*/,
+                             Ipopt::IpoptCalculatedQuantities* /*ip_cq*/) override {
+    if (last_x_.size() > 0) {
+      iterate = last_x_;
+      have_iterate = true;
+    }
+    return true;
   }
 
   bool eval_jac_g(Index n, const Number* x, bool /*new_x*/, Index /*m*/, Index nele_jac, Index* iRow, Index* jCol,
                   Number* values) override {
     if (values == nullptr) {
-      std::copy(tr_.jacobian_rows().begin(), tr_.jacobian_rows().end(), iRow);
-      std::copy(tr_.jacobian_cols().begin(), tr_.jacobian_cols().end(), jCol);
+      std::copy(tr_.jacobianRows().begin(), tr_.jacobianRows().end(), iRow);
+      std::copy(tr_.jacobianCols().begin(), tr_.jacobianCols().end(), jCol);
       return true;
     }
-    return guarded([&] { tr_.jacobian_values(ConstMap(x, n), Map(values, nele_jac)); });
+    return guarded([&] { tr_.jacobianValues(ConstMap(x, n), Map(values, nele_jac)); });
   }
 
   bool eval_h(Index n, const Number* x, bool /*new_x*/, Number obj_factor, Index m, const Number* lambda,
               bool /*new_lambda*/, Index nele_hess, Index* iRow, Index* jCol, Number* values) override {
     if (!exact_hessian_) return false;
     if (values == nullptr) {
-      std::copy(tr_.hessian_rows().begin(), tr_.hessian_rows().end(), iRow);
-      std::copy(tr_.hessian_cols().begin(), tr_.hessian_cols().end(), jCol);
+      std::copy(tr_.hessianRows().begin(), tr_.hessianRows().end(), iRow);
+      std::copy(tr_.hessianCols().begin(), tr_.hessianCols().end(), jCol);
       return true;
     }
     return guarded(
-        [&] { tr_.hessian_values(ConstMap(x, n), obj_factor, ConstMap(lambda, m), Map(values, nele_hess)); });
+        [&] { tr_.hessianValues(ConstMap(x, n), obj_factor, ConstMap(lambda, m), Map(values, nele_hess)); });
   }
 
   void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number* z_L, const Number* z_U,
@@ -172,6 +191,8 @@ class TranscriptionNlp : public Ipopt::TNLP {
   }
 
   bool finalized = false;
+  bool have_iterate = false;
+  Eigen::VectorXd iterate;  // the last accepted iterate (intermediate_callback)
   Ipopt::SolverReturn solver_return = Ipopt::UNASSIGNED;
   Eigen::VectorXd z, z_lower, z_upper, lambda_;
   double barrier = std::numeric_limits<double>::quiet_NaN();
@@ -196,6 +217,7 @@ class TranscriptionNlp : public Ipopt::TNLP {
   }
 
   const Transcription& tr_;
+  Eigen::VectorXd last_x_;  // the point of the latest evaluation with new_x
   Eigen::VectorXd z0_;
   const Duals* duals_;
   Eigen::VectorXd g_scaling_;
@@ -203,32 +225,71 @@ class TranscriptionNlp : public Ipopt::TNLP {
 };
 
 
+// Sets an option given as text with the type Ipopt registered for it. Ipopt's own refusal goes to
+// its journal (stdout), so the checks are made here and the message names the key.
+void setTextOption(Ipopt::IpoptApplication& app, const std::string& key, const std::string& value) {
+  const Ipopt::SmartPtr<const Ipopt::RegisteredOption> option = app.RegOptions()->GetOption(key);
+  if (!Ipopt::IsValid(option))
+    throw std::invalid_argument("Ipopt option " + key + ": no such option (see Ipopt's documentation for the names)");
+  const Ipopt::SmartPtr<Ipopt::OptionsList> list = app.Options();
+  char* end = nullptr;
+  switch (option->Type()) {
+    case Ipopt::OT_Number: {
+      const double v = std::strtod(value.c_str(), &end);
+      if (value.empty() || *end != '\0' || !std::isfinite(v))
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": expected a number");
+      if (!option->IsValidNumberSetting(v))
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": out of its range (" +
+                                    option->ShortDescription() + ")");
+      if (!list->SetNumericValue(key, v)) throw std::invalid_argument("Ipopt option " + key + "=" + value + ": refused");
+      return;
+    }
+    case Ipopt::OT_Integer: {
+      errno = 0;
+      const long v = std::strtol(value.c_str(), &end, 10);
+      if (value.empty() || *end != '\0' || errno == ERANGE || v < std::numeric_limits<Ipopt::Index>::min() ||
+          v > std::numeric_limits<Ipopt::Index>::max())
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": expected an integer");
+      if (!option->IsValidIntegerSetting(static_cast<Ipopt::Index>(v)))
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": out of its range (" +
+                                    option->ShortDescription() + ")");
+      if (!list->SetIntegerValue(key, static_cast<Ipopt::Index>(v)))
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": refused");
+      return;
+    }
+    case Ipopt::OT_String:
+      if (!option->IsValidStringSetting(value))
+        throw std::invalid_argument("Ipopt option " + key + "=" + value + ": not one of its values");
+      if (!list->SetStringValue(key, value)) throw std::invalid_argument("Ipopt option " + key + "=" + value + ": refused");
+      return;
+    default:
+      throw std::invalid_argument("Ipopt option " + key + ": of unknown type");
+  }
+}
+
 Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, const IpoptOptions& options) {
   const auto start = Clock::now();
-  if (z0.size() != tr.num_variables())
-    throw std::invalid_argument("solve_ipopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
-                                std::to_string(tr.num_variables()));
+  if (z0.size() != tr.numVariables())
+    throw std::invalid_argument("solveIpopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
+                                std::to_string(tr.numVariables()));
   if (duals) {
-    const Eigen::Index n = tr.num_variables(), m = tr.num_constraints();
+    const Eigen::Index n = tr.numVariables(), m = tr.numConstraints();
     if (duals->lambda.size() != m || duals->z_lower.size() != n || duals->z_upper.size() != n)
-      throw std::invalid_argument("solve_ipopt: the multipliers (" + std::to_string(duals->lambda.size()) + " lambda, " +
+      throw std::invalid_argument("solveIpopt: the multipliers (" + std::to_string(duals->lambda.size()) + " lambda, " +
                                   std::to_string(duals->z_lower.size()) + " z_lower, " +
                                   std::to_string(duals->z_upper.size()) + " z_upper) do not fit this NLP (" +
                                   std::to_string(m) + " constraints, " + std::to_string(n) +
                                   " variables): they belong to another mesh or problem");
     if (!duals->lambda.allFinite() || !duals->z_lower.allFinite() || !duals->z_upper.allFinite() ||
         (duals->z_lower.array() < 0.0).any() || (duals->z_upper.array() < 0.0).any())
-      throw std::invalid_argument("solve_ipopt: the multipliers must be finite, and z_lower, z_upper >= 0");
+      throw std::invalid_argument("solveIpopt: the multipliers must be finite, and z_lower, z_upper >= 0");
   }
-  const bool exact = options.hessian == "exact";
-  if (!exact && options.hessian != "limited-memory")
-    throw std::invalid_argument("solve_ipopt: hessian must be \"exact\" or \"limited-memory\", got \"" +
-                                options.hessian + "\"");
+  const bool exact = options.hessian == HessianMode::Exact;
   std::string scaling_method;
   if (options.scaling == "defects") scaling_method = "user-scaling";
   else if (options.scaling == "gradient-based" || options.scaling == "none") scaling_method = options.scaling;
   else
-    throw std::invalid_argument("solve_ipopt: scaling must be \"defects\", \"gradient-based\" or \"none\", got \"" +
+    throw std::invalid_argument("solveIpopt: scaling must be \"defects\", \"gradient-based\" or \"none\", got \"" +
                                 options.scaling + "\"");
 
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
@@ -240,6 +301,9 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
   ok = o->SetStringValue("linear_solver", options.linear_solver) && ok;
   ok = o->SetStringValue("hessian_approximation", exact ? "exact" : "limited-memory") && ok;
   ok = o->SetStringValue("nlp_scaling_method", scaling_method) && ok;
+  ok = o->SetNumericValue("acceptable_tol", options.acceptable_tol) && ok;
+  ok = o->SetNumericValue("acceptable_constr_viol_tol", options.acceptable_constr_viol_tol) && ok;
+  ok = o->SetIntegerValue("acceptable_iter", options.acceptable_iter) && ok;
   if (duals) {
     const WarmStartOptions& w = options.warm_start;
     ok = o->SetStringValue("warm_start_init_point", "yes") && ok;
@@ -254,10 +318,11 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
   for (const auto& [k, v] : options.string_options) ok = o->SetStringValue(k, v) && ok;
   for (const auto& [k, v] : options.numeric_options) ok = o->SetNumericValue(k, v) && ok;
   for (const auto& [k, v] : options.integer_options) ok = o->SetIntegerValue(k, v) && ok;
-  if (!ok) throw std::invalid_argument("solve_ipopt: Ipopt refused an option (see its message above)");
+  if (!ok) throw std::invalid_argument("solveIpopt: Ipopt refused one of armopt's own options (a bug: please report it)");
+  for (const auto& [k, v] : options.text_options) setTextOption(*app, k, v);
 
   Eigen::VectorXd scaling;
-  if (options.scaling == "defects") scaling = tr.constraint_scaling(z0);
+  if (options.scaling == "defects") scaling = tr.constraintScaling(z0);
   Ipopt::SmartPtr<TranscriptionNlp> nlp = new TranscriptionNlp(tr, z0, duals, scaling, exact);
 
   Result r;
@@ -273,16 +338,21 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
   r.detail = solver_return_name(nlp->solver_return);
   if (!nlp->error.empty()) r.detail += "; callback error: " + nlp->error;
   r.success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
+  r.acceptable = status == Ipopt::Solved_To_Acceptable_Level;
   if (Ipopt::IsValid(app->Statistics())) r.iterations = app->Statistics()->IterationCount();
-  r.hessian = exact ? detail::exact_hessian_note(tr) : "limited-memory";
+  r.hessian = exact ? detail::exactHessianNote(tr) : "limited-memory";
   if (nlp->finalized) {
     r.z = nlp->z;
     r.lambda = nlp->lambda_;
     r.z_lower = nlp->z_lower;
     r.z_upper = nlp->z_upper;
     r.barrier = nlp->barrier;
+  } else if (nlp->have_iterate) {
+    r.z = nlp->iterate;
+    r.iterate = "last iterate";
   } else {
     r.z = z0;
+    r.iterate = "none";
   }
   detail::complete(tr, r);
   r.solve_seconds = std::chrono::duration<double>(Clock::now() - start).count();
@@ -291,12 +361,22 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
 
 }  // namespace
 
-Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const IpoptOptions& options) {
+Result solveIpopt(const Transcription& tr, const Eigen::VectorXd& z0, const IpoptOptions& options) {
   return solve(tr, z0, nullptr, options);
 }
 
-Result solve_ipopt(const Transcription& tr, const Eigen::VectorXd& z0, const Duals& duals, const IpoptOptions& options) {
+Result solveIpopt(const Transcription& tr, const Eigen::VectorXd& z0, const Duals& duals, const IpoptOptions& options) {
   return solve(tr, z0, &duals, options);
+}
+
+std::string_view hessianModeName(HessianMode mode) {
+  return mode == HessianMode::Exact ? "exact" : "limited-memory";
+}
+
+HessianMode hessianModeFromName(std::string_view name) {
+  if (name == "exact") return HessianMode::Exact;
+  if (name == "limited-memory") return HessianMode::LimitedMemory;
+  throw std::invalid_argument("unknown Hessian mode \"" + std::string(name) + "\": expected \"exact\" or \"limited-memory\"");
 }
 
 }  // namespace armopt::optimal_control

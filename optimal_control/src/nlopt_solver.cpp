@@ -18,10 +18,10 @@ namespace {
 class ReducedNlp {
  public:
   ReducedNlp(const Transcription& tr, const Eigen::VectorXd& z0) : tr_(tr) {
-    const int n = tr.num_variables(), m = tr.num_constraints();
+    const int n = tr.numVariables(), m = tr.numConstraints();
     Eigen::VectorXd zl(n), zu(n), gl(m), gu(m);
-    tr.variable_bounds(zl, zu);
-    tr.constraint_bounds(gl, gu);
+    tr.variableBounds(zl, zu);
+    tr.constraintBounds(gl, gu);
     full_ = z0.cwiseMax(zl).cwiseMin(zu);
     column_.assign(static_cast<std::size_t>(n), -1);
     for (int i = 0; i < n; ++i)
@@ -64,8 +64,8 @@ class ReducedNlp {
     ++evaluations;
     const Eigen::VectorXd& z = expand(x);
     if (grad) {
-      Eigen::VectorXd g(tr_.num_variables());
-      tr_.cost_gradient(z, g);
+      Eigen::VectorXd g(tr_.numVariables());
+      tr_.costGradient(z, g);
       for (unsigned i = 0; i < n; ++i) grad[i] = g(free_[i]);
     }
     return tr_.cost(z);
@@ -80,17 +80,17 @@ class ReducedNlp {
   void rows(const std::vector<Row>& set, unsigned n, double* result, const double* x, double* grad) {
     const Timer timer(function_seconds);
     const Eigen::VectorXd& z = expand(x);
-    Eigen::VectorXd g(tr_.num_constraints());
+    Eigen::VectorXd g(tr_.numConstraints());
     tr_.constraints(z, g);
     for (std::size_t r = 0; r < set.size(); ++r) result[r] = set[r].sign * (g(set[r].row) - set[r].bound);
     if (!grad) return;
     // Dense Jacobian of the free columns (small problems only), then the selected rows.
-    Eigen::VectorXd v(static_cast<Eigen::Index>(tr_.jacobian_rows().size()));
-    tr_.jacobian_values(z, v);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(tr_.num_constraints(), n);
-    for (std::size_t e = 0; e < tr_.jacobian_rows().size(); ++e) {
-      const int c = column_[static_cast<std::size_t>(tr_.jacobian_cols()[e])];
-      if (c >= 0) J(tr_.jacobian_rows()[e], c) += v(static_cast<Eigen::Index>(e));
+    Eigen::VectorXd v(static_cast<Eigen::Index>(tr_.jacobianRows().size()));
+    tr_.jacobianValues(z, v);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(tr_.numConstraints(), n);
+    for (std::size_t e = 0; e < tr_.jacobianRows().size(); ++e) {
+      const int c = column_[static_cast<std::size_t>(tr_.jacobianCols()[e])];
+      if (c >= 0) J(tr_.jacobianRows()[e], c) += v(static_cast<Eigen::Index>(e));
     }
     for (std::size_t r = 0; r < set.size(); ++r)
       for (unsigned c = 0; c < n; ++c) grad[r * n + c] = set[r].sign * J(set[r].row, c);
@@ -130,11 +130,11 @@ class ReducedNlp {
 
 }  // namespace
 
-Result solve_nlopt(const Transcription& tr, const Eigen::VectorXd& z0, const NloptOptions& options) {
+Result solveNlopt(const Transcription& tr, const Eigen::VectorXd& z0, const NloptOptions& options) {
   const auto start = std::chrono::steady_clock::now();
-  if (z0.size() != tr.num_variables())
-    throw std::invalid_argument("solve_nlopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
-                                std::to_string(tr.num_variables()));
+  if (z0.size() != tr.numVariables())
+    throw std::invalid_argument("solveNlopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
+                                std::to_string(tr.numVariables()));
   ReducedNlp nlp(tr, z0);
   const unsigned n = nlp.dimension();
 
@@ -152,7 +152,7 @@ Result solve_nlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlo
     opt.set_local_optimizer(local);
     r.solver = "nlopt AUGLAG+LD_LBFGS";
   } else {
-    throw std::invalid_argument("solve_nlopt: algorithm must be \"LD_SLSQP\" or \"AUGLAG\", got \"" +
+    throw std::invalid_argument("solveNlopt: algorithm must be \"LD_SLSQP\" or \"AUGLAG\", got \"" +
                                 options.algorithm + "\"");
   }
   opt.set_lower_bounds(nlp.lower());
@@ -196,11 +196,17 @@ Result solve_nlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlo
   r.iterations = nlp.evaluations;
   r.hessian = "none";
   detail::complete(tr, r);
+  // ROUNDOFF_LIMITED is NLopt's "halted because roundoff errors limited progress": the point may
+  // be anywhere near the optimum, so it is not counted as converged even when it is feasible.
   const bool converged = code == NLOPT_SUCCESS || code == NLOPT_STOPVAL_REACHED || code == NLOPT_FTOL_REACHED ||
-                         code == NLOPT_XTOL_REACHED || code == NLOPT_ROUNDOFF_LIMITED;
+                         code == NLOPT_XTOL_REACHED;
   r.success = converged && r.max_violation <= options.feasibility_tol;
-  if (r.detail.empty())
-    r.detail = converged && !r.success ? "stopped at an infeasible point" : "";
+  if (r.detail.empty()) {
+    if (code == NLOPT_ROUNDOFF_LIMITED)
+      r.detail = "round-off limited progress: not a converged point";
+    else if (converged && !r.success)
+      r.detail = "stopped at an infeasible point";
+  }
   r.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return r;
 }

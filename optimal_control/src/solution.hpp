@@ -11,10 +11,10 @@ namespace armopt::optimal_control::detail {
 
 /// Largest violation of a bound or constraint at z (unscaled).
 inline double max_violation(const Transcription& tr, const Eigen::VectorXd& z) {
-  const int n = tr.num_variables(), m = tr.num_constraints();
+  const int n = tr.numVariables(), m = tr.numConstraints();
   Eigen::VectorXd zl(n), zu(n), gl(m), gu(m), g(m);
-  tr.variable_bounds(zl, zu);
-  tr.constraint_bounds(gl, gu);
+  tr.variableBounds(zl, zu);
+  tr.constraintBounds(gl, gu);
   tr.constraints(z, g);
   double v = 0.0;
   for (int i = 0; i < n; ++i) v = std::max({v, zl(i) - z(i), z(i) - zu(i)});
@@ -25,16 +25,16 @@ inline double max_violation(const Transcription& tr, const Eigen::VectorXd& z) {
 /// Fills cost, duration, trajectory, defects, sizes from r.z.
 inline void complete(const Transcription& tr, Result& r) {
   r.cost = tr.cost(r.z);
-  r.duration = tr.final_time(r.z);
+  r.duration = tr.finalTime(r.z);
   r.trajectory = tr.trajectory(r.z);
-  r.max_defect = tr.max_defect(r.z);
+  r.max_defect = tr.maxDefect(r.z);
   r.max_violation = max_violation(tr, r.z);
-  r.variables = tr.num_variables();
-  r.constraints = tr.num_constraints();
+  r.variables = tr.numVariables();
+  r.constraints = tr.numConstraints();
 }
 
-inline std::string exact_hessian_note(const Transcription& tr) {
-  return tr.hessian_is_exact() ? "exact"
+inline std::string exactHessianNote(const Transcription& tr) {
+  return tr.hessianIsExact() ? "exact"
                                : "exact cost; dynamics second derivatives by central differences of the jacobian";
 }
 

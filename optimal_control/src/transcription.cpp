@@ -91,18 +91,19 @@ Transcription::Transcription(const ContinuousDynamics& dynamics, Problem problem
   }
   if (P.free_time) {
     FreeTime& ft = *P.free_time;
-    if (!(ft.min >= 0.0) || !(ft.max > 0.0) || !(ft.min <= ft.max) || !std::isfinite(ft.max))
-      fail("free final time needs finite bounds 0 <= min <= max, max > 0");
+    // min > 0: the defect rows are scaled by 1/h_k = 1/(tau_k T), which T -> 0 would blow up.
+    if (!(ft.min > 0.0) || !(ft.min <= ft.max) || !std::isfinite(ft.max))
+      fail("free final time needs finite bounds 0 < min <= max");
     if (std::isnan(ft.guess)) ft.guess = 0.5 * (ft.min + ft.max);
-    ft.guess = std::clamp(ft.guess, std::max(ft.min, 1e-12), ft.max);
+    ft.guess = std::clamp(ft.guess, ft.min, ft.max);
   } else if (!(P.duration > 0.0) || !std::isfinite(P.duration)) {
     fail("duration must be positive and finite");
   }
   for (double w : {P.cost.effort, P.cost.time, P.cost.peak})
     if (!(w >= 0.0) || !std::isfinite(w)) fail("cost weights must be finite and >= 0");
 
-  pattern_ = dynamics.jacobian_pattern();
-  if (pattern_.rows() != nx_ || pattern_.cols() != nx_ + nu_) fail("jacobian_pattern() must be nx x (nx + nu)");
+  pattern_ = dynamics.jacobianPattern();
+  if (pattern_.rows() != nx_ || pattern_.cols() != nx_ + nu_) fail("jacobianPattern() must be nx x (nx + nu)");
   if (path_) {
     path_lower_.resize(ng_);
     path_upper_.resize(ng_);
@@ -112,12 +113,12 @@ Transcription::Transcription(const ContinuousDynamics& dynamics, Problem problem
 
   const int M = nodes();
   n_ = M * (nx_ + nu_);
-  if (free_time()) time_index_ = n_++;
+  if (freeTime()) time_index_ = n_++;
   if (P.cost.peak > 0.0 && nu_ > 0) peak_index_ = n_++;
   defect_rows_ = intervals() * static_cast<int>(scheme_.defects.size()) * nx_;
   path_row0_ = defect_rows_;
   peak_row0_ = path_row0_ + M * ng_;
-  m_ = peak_row0_ + (has_peak() ? 2 * nu_ * M : 0);
+  m_ = peak_row0_ + (hasPeak() ? 2 * nu_ * M : 0);
 
   // Node time fractions and cost quadrature weights (integral of L = T sum_j c_j L_j).
   node_fraction_.resize(M);
@@ -131,35 +132,35 @@ Transcription::Transcription(const ContinuousDynamics& dynamics, Problem problem
   }
   node_fraction_(M - 1) = 1.0;
 
-  const int nnz = assemble_jacobian(nullptr, 1.0, nullptr, nullptr, nullptr);
+  const int nnz = assembleJacobian(nullptr, 1.0, nullptr, nullptr, nullptr);
   jac_rows_.resize(static_cast<std::size_t>(nnz));
   jac_cols_.resize(static_cast<std::size_t>(nnz));
-  assemble_jacobian(nullptr, 1.0, jac_rows_.data(), jac_cols_.data(), nullptr);
+  assembleJacobian(nullptr, 1.0, jac_rows_.data(), jac_cols_.data(), nullptr);
 
   const int nz = nx_ + nu_;
   for (int j = 0; j < M; ++j)
     for (int r = 0; r < nz; ++r)
       for (int c = 0; c <= r; ++c) {
-        hes_rows_.push_back(state_index(j) + r);
-        hes_cols_.push_back(state_index(j) + c);
+        hes_rows_.push_back(stateIndex(j) + r);
+        hes_cols_.push_back(stateIndex(j) + c);
       }
-  if (free_time())
+  if (freeTime())
     for (int j = 0; j < M; ++j)
       for (int c = 0; c < nz; ++c) {
         hes_rows_.push_back(time_index_);
-        hes_cols_.push_back(state_index(j) + c);
+        hes_cols_.push_back(stateIndex(j) + c);
       }
 }
 
-double Transcription::final_time(const ConstVectorRef& z) const {
+double Transcription::finalTime(const ConstVectorRef& z) const {
   if (z.size() != n_) fail("decision vector has " + std::to_string(z.size()) + " entries, expected " + std::to_string(n_));
-  return free_time() ? z(time_index_) : problem_.duration;
+  return freeTime() ? z(time_index_) : problem_.duration;
 }
 
-Eigen::VectorXd Transcription::node_times(const ConstVectorRef& z) const { return final_time(z) * node_fraction_; }
+Eigen::VectorXd Transcription::nodeTimes(const ConstVectorRef& z) const { return finalTime(z) * node_fraction_; }
 
-Transcription::NodeData Transcription::evaluate_nodes(const ConstVectorRef& z, bool derivatives) const {
-  final_time(z);  // checks the size
+Transcription::NodeData Transcription::evaluateNodes(const ConstVectorRef& z, bool derivatives) const {
+  finalTime(z);  // checks the size
   const int M = nodes();
   NodeData d;
   d.f.resize(nx_, M);
@@ -171,8 +172,8 @@ Transcription::NodeData Transcription::evaluate_nodes(const ConstVectorRef& z, b
     d.Gu.resize(ng_, nu_ * M);
   }
   for (int j = 0; j < M; ++j) {
-    const auto x = z.segment(state_index(j), nx_);
-    const auto u = z.segment(control_index(j), nu_);
+    const auto x = z.segment(stateIndex(j), nx_);
+    const auto u = z.segment(controlIndex(j), nu_);
     if (derivatives) {
       dynamics_->jacobian(x, u, d.f.col(j), d.A.middleCols(j * nx_, nx_), d.B.middleCols(j * nu_, nu_));
       if (path_) path_->jacobian(x, u, d.g.col(j), d.Gx.middleCols(j * nx_, nx_), d.Gu.middleCols(j * nu_, nu_));
@@ -184,37 +185,37 @@ Transcription::NodeData Transcription::evaluate_nodes(const ConstVectorRef& z, b
   return d;
 }
 
-void Transcription::variable_bounds(VectorRef lower, VectorRef upper) const {
+void Transcription::variableBounds(VectorRef lower, VectorRef upper) const {
   const Problem& P = problem_;
   for (int j = 0; j < nodes(); ++j) {
-    lower.segment(state_index(j), nx_) = P.x_lower;
-    upper.segment(state_index(j), nx_) = P.x_upper;
-    lower.segment(control_index(j), nu_) = P.u_lower;
-    upper.segment(control_index(j), nu_) = P.u_upper;
+    lower.segment(stateIndex(j), nx_) = P.x_lower;
+    upper.segment(stateIndex(j), nx_) = P.x_upper;
+    lower.segment(controlIndex(j), nu_) = P.u_lower;
+    upper.segment(controlIndex(j), nu_) = P.u_upper;
   }
-  lower.segment(state_index(0), nx_) = P.initial_state;
-  upper.segment(state_index(0), nx_) = P.initial_state;
-  const int last = state_index(nodes() - 1);
+  lower.segment(stateIndex(0), nx_) = P.initial_state;
+  upper.segment(stateIndex(0), nx_) = P.initial_state;
+  const int last = stateIndex(nodes() - 1);
   for (int i = 0; i < nx_; ++i)
     if (!std::isnan(P.final_state(i))) lower(last + i) = upper(last + i) = P.final_state(i);
-  if (free_time()) {
+  if (freeTime()) {
     lower(time_index_) = P.free_time->min;
     upper(time_index_) = P.free_time->max;
   }
-  if (has_peak()) {
+  if (hasPeak()) {
     lower(peak_index_) = 0.0;
     upper(peak_index_) = kInf;
   }
 }
 
-void Transcription::constraint_bounds(VectorRef lower, VectorRef upper) const {
+void Transcription::constraintBounds(VectorRef lower, VectorRef upper) const {
   lower.head(defect_rows_).setZero();
   upper.head(defect_rows_).setZero();
   for (int j = 0; j < nodes(); ++j) {
     lower.segment(path_row0_ + j * ng_, ng_) = path_lower_;
     upper.segment(path_row0_ + j * ng_, ng_) = path_upper_;
   }
-  if (has_peak())
+  if (hasPeak())
     for (int r = peak_row0_; r < m_; r += 2) {  // u_i - s <= 0, u_i + s >= 0
       lower(r) = -kInf;
       upper(r) = 0.0;
@@ -224,30 +225,30 @@ void Transcription::constraint_bounds(VectorRef lower, VectorRef upper) const {
 }
 
 double Transcription::cost(const ConstVectorRef& z) const {
-  const double T = final_time(z);
+  const double T = finalTime(z);
   double effort = 0.0;
-  for (int j = 0; j < nodes(); ++j) effort += quad_weight_(j) * z.segment(control_index(j), nu_).squaredNorm();
+  for (int j = 0; j < nodes(); ++j) effort += quad_weight_(j) * z.segment(controlIndex(j), nu_).squaredNorm();
   double J = problem_.cost.effort * T * effort + problem_.cost.time * T;
-  if (has_peak()) J += problem_.cost.peak * z(peak_index_);
+  if (hasPeak()) J += problem_.cost.peak * z(peak_index_);
   return J;
 }
 
-void Transcription::cost_gradient(const ConstVectorRef& z, VectorRef grad) const {
-  const double T = final_time(z);
+void Transcription::costGradient(const ConstVectorRef& z, VectorRef grad) const {
+  const double T = finalTime(z);
   const double we = problem_.cost.effort;
   grad.setZero();
   double effort = 0.0;
   for (int j = 0; j < nodes(); ++j) {
-    const auto u = z.segment(control_index(j), nu_);
-    grad.segment(control_index(j), nu_) = (2.0 * we * T * quad_weight_(j)) * u;
+    const auto u = z.segment(controlIndex(j), nu_);
+    grad.segment(controlIndex(j), nu_) = (2.0 * we * T * quad_weight_(j)) * u;
     effort += quad_weight_(j) * u.squaredNorm();
   }
-  if (free_time()) grad(time_index_) = we * effort + problem_.cost.time;
-  if (has_peak()) grad(peak_index_) = problem_.cost.peak;
+  if (freeTime()) grad(time_index_) = we * effort + problem_.cost.time;
+  if (hasPeak()) grad(peak_index_) = problem_.cost.peak;
 }
 
 void Transcription::defects(const ConstVectorRef& z, const NodeData& d, VectorRef g) const {
-  const double T = final_time(z);
+  const double T = finalTime(z);
   int row = 0;
   for (int k = 0; k < intervals(); ++k) {
     const double h = T * mesh_.fractions[static_cast<std::size_t>(k)];
@@ -256,7 +257,7 @@ void Transcription::defects(const ConstVectorRef& z, const NodeData& d, VectorRe
       seg.setZero();
       for (const DefectTerm& t : stencil) {
         const int j = k * p_ + t.node_offset;
-        if (t.a != 0.0) seg += t.a * z.segment(state_index(j), nx_);
+        if (t.a != 0.0) seg += t.a * z.segment(stateIndex(j), nx_);
         if (t.b != 0.0) seg += (t.b * h) * d.f.col(j);
       }
       row += nx_;
@@ -265,23 +266,23 @@ void Transcription::defects(const ConstVectorRef& z, const NodeData& d, VectorRe
 }
 
 void Transcription::constraints(const ConstVectorRef& z, VectorRef g) const {
-  const NodeData d = evaluate_nodes(z, false);
+  const NodeData d = evaluateNodes(z, false);
   defects(z, d, g);
   for (int j = 0; j < nodes(); ++j) g.segment(path_row0_ + j * ng_, ng_) = d.g.col(j);
-  if (has_peak()) {
+  if (hasPeak()) {
     const double s = z(peak_index_);
     for (int j = 0; j < nodes(); ++j)
       for (int i = 0; i < nu_; ++i) {
         const int r = peak_row0_ + 2 * (j * nu_ + i);
-        g(r) = z(control_index(j) + i) - s;
-        g(r + 1) = z(control_index(j) + i) + s;
+        g(r) = z(controlIndex(j) + i) - s;
+        g(r + 1) = z(controlIndex(j) + i) + s;
       }
   }
 }
 
 // Walks the Jacobian's non-zeros in one fixed order: records the structure (rows, cols), the
 // values (from d at final time T), or only counts them (all null). Returns the count.
-int Transcription::assemble_jacobian(const NodeData* d, double T, int* rows, int* cols, double* values) const {
+int Transcription::assembleJacobian(const NodeData* d, double T, int* rows, int* cols, double* values) const {
   int e = 0;
   auto put = [&](int r, int c, double v) {
     if (rows) {
@@ -303,14 +304,14 @@ int Transcription::assemble_jacobian(const NodeData* d, double T, int* rows, int
         for (int i = 0; i < nx_; ++i) {
           for (int c = 0; c < nx_; ++c)
             if ((t.a != 0.0 && i == c) || (t.b != 0.0 && patA(i, c)))
-              put(row + i, state_index(j) + c,
+              put(row + i, stateIndex(j) + c,
                   d ? (i == c ? t.a : 0.0) + t.b * h * d->A(i, j * nx_ + c) : 0.0);
           if (t.b != 0.0)
             for (int c = 0; c < nu_; ++c)
-              if (patB(i, c)) put(row + i, control_index(j) + c, d ? t.b * h * d->B(i, j * nu_ + c) : 0.0);
+              if (patB(i, c)) put(row + i, controlIndex(j) + c, d ? t.b * h * d->B(i, j * nu_ + c) : 0.0);
         }
       }
-      if (free_time())
+      if (freeTime())
         for (int i = 0; i < nx_; ++i) {
           double v = 0.0;
           if (d)
@@ -323,30 +324,30 @@ int Transcription::assemble_jacobian(const NodeData* d, double T, int* rows, int
   for (int j = 0; j < nodes(); ++j)
     for (int i = 0; i < ng_; ++i) {
       const int r = path_row0_ + j * ng_ + i;
-      for (int c = 0; c < nx_; ++c) put(r, state_index(j) + c, d ? d->Gx(i, j * nx_ + c) : 0.0);
-      for (int c = 0; c < nu_; ++c) put(r, control_index(j) + c, d ? d->Gu(i, j * nu_ + c) : 0.0);
+      for (int c = 0; c < nx_; ++c) put(r, stateIndex(j) + c, d ? d->Gx(i, j * nx_ + c) : 0.0);
+      for (int c = 0; c < nu_; ++c) put(r, controlIndex(j) + c, d ? d->Gu(i, j * nu_ + c) : 0.0);
     }
-  if (has_peak())
+  if (hasPeak())
     for (int j = 0; j < nodes(); ++j)
       for (int i = 0; i < nu_; ++i) {
         const int r = peak_row0_ + 2 * (j * nu_ + i);
-        put(r, control_index(j) + i, 1.0);
+        put(r, controlIndex(j) + i, 1.0);
         put(r, peak_index_, -1.0);
-        put(r + 1, control_index(j) + i, 1.0);
+        put(r + 1, controlIndex(j) + i, 1.0);
         put(r + 1, peak_index_, 1.0);
       }
   return e;
 }
 
-void Transcription::jacobian_values(const ConstVectorRef& z, VectorRef values) const {
-  const NodeData d = evaluate_nodes(z, true);
-  assemble_jacobian(&d, final_time(z), nullptr, nullptr, values.data());
+void Transcription::jacobianValues(const ConstVectorRef& z, VectorRef values) const {
+  const NodeData d = evaluateNodes(z, true);
+  assembleJacobian(&d, finalTime(z), nullptr, nullptr, values.data());
 }
 
-void Transcription::hessian_values(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
+void Transcription::hessianValues(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
                                    VectorRef values) const {
   const int M = nodes(), nz = nx_ + nu_;
-  const double T = final_time(z);
+  const double T = finalTime(z);
   if (lambda.size() != m_) fail("lambda has " + std::to_string(lambda.size()) + " entries, expected " + std::to_string(m_));
   const double we = problem_.cost.effort;
   // mu_j = sum over the defect terms at node j of b tau_k lambda_(defect): the defects contribute
@@ -364,8 +365,8 @@ void Transcription::hessian_values(const ConstVectorRef& z, double obj_factor, c
   Eigen::MatrixXd H(nz, nz), Hg(nz, nz);
   int e = 0;
   for (int j = 0; j < M; ++j) {
-    const auto x = z.segment(state_index(j), nx_);
-    const auto u = z.segment(control_index(j), nu_);
+    const auto x = z.segment(stateIndex(j), nx_);
+    const auto u = z.segment(controlIndex(j), nu_);
     dynamics_->hessian(x, u, mu.col(j), H);
     H *= T;
     if (path_) {
@@ -376,30 +377,37 @@ void Transcription::hessian_values(const ConstVectorRef& z, double obj_factor, c
     for (int r = 0; r < nz; ++r)
       for (int c = 0; c <= r; ++c) values(e++) = H(r, c);
   }
-  if (free_time()) {
-    const NodeData d = evaluate_nodes(z, true);
+  if (freeTime()) {
+    const NodeData d = evaluateNodes(z, true);
     for (int j = 0; j < M; ++j) {
       Eigen::RowVectorXd r(nz);
       r.head(nx_) = mu.col(j).transpose() * d.A.middleCols(j * nx_, nx_);
       r.tail(nu_) = mu.col(j).transpose() * d.B.middleCols(j * nu_, nu_) +
-                    (obj_factor * 2.0 * we * quad_weight_(j)) * z.segment(control_index(j), nu_).transpose();
+                    (obj_factor * 2.0 * we * quad_weight_(j)) * z.segment(controlIndex(j), nu_).transpose();
       for (int c = 0; c < nz; ++c) values(e++) = r(c);
     }
   }
 }
 
-bool Transcription::hessian_is_exact() const {
-  return dynamics_->hessian_is_exact() && (path_ == nullptr || path_->hessian_is_exact());
+bool Transcription::hessianIsExact() const {
+  return dynamics_->hessianIsExact() && (path_ == nullptr || path_->hessianIsExact());
 }
 
-double Transcription::max_defect(const ConstVectorRef& z) const {
+double Transcription::maxDefect(const ConstVectorRef& z) const {
   Eigen::VectorXd g(m_);
   constraints(z, g);
   return g.head(defect_rows_).cwiseAbs().maxCoeff();
 }
 
-Eigen::VectorXd Transcription::constraint_scaling(const ConstVectorRef& z) const {
-  const double T = final_time(z);
+double Transcription::maxScaledDefect(const ConstVectorRef& z) const {
+  Eigen::VectorXd g(m_);
+  constraints(z, g);
+  const Eigen::VectorXd s = constraintScaling(z);
+  return g.head(defect_rows_).cwiseProduct(s.head(defect_rows_)).cwiseAbs().maxCoeff();
+}
+
+Eigen::VectorXd Transcription::constraintScaling(const ConstVectorRef& z) const {
+  const double T = finalTime(z);
   Eigen::VectorXd s = Eigen::VectorXd::Ones(m_);
   const int rows_per_interval = static_cast<int>(scheme_.defects.size()) * nx_;
   for (int k = 0; k < intervals(); ++k)
@@ -407,7 +415,7 @@ Eigen::VectorXd Transcription::constraint_scaling(const ConstVectorRef& z) const
   return s;
 }
 
-Eigen::VectorXd Transcription::initial_guess() const {
+Eigen::VectorXd Transcription::initialGuess() const {
   const Problem& P = problem_;
   Eigen::VectorXd xT = P.final_state;
   for (int i = 0; i < nx_; ++i)
@@ -415,13 +423,13 @@ Eigen::VectorXd Transcription::initial_guess() const {
   Eigen::MatrixXd x(nx_, nodes());
   for (int j = 0; j < nodes(); ++j) x.col(j) = P.initial_state + node_fraction_(j) * (xT - P.initial_state);
   Trajectory guess;
-  guess.t = (free_time() ? P.free_time->guess : P.duration) * node_fraction_;
+  guess.t = (freeTime() ? P.free_time->guess : P.duration) * node_fraction_;
   guess.x = x;
   guess.u = Eigen::MatrixXd::Zero(nu_, nodes());
-  return initial_guess(guess);
+  return initialGuess(guess);
 }
 
-Eigen::VectorXd Transcription::initial_guess(const Trajectory& guess) const {
+Eigen::VectorXd Transcription::initialGuess(const Trajectory& guess) const {
   const Eigen::Index K = guess.t.size();
   if (K < 1 || guess.x.rows() != nx_ || guess.u.rows() != nu_ || guess.x.cols() != K || guess.u.cols() != K)
     fail("initial guess: need t (K), x (nx x K) and u (nu x K) with K >= 1");
@@ -429,11 +437,11 @@ Eigen::VectorXd Transcription::initial_guess(const Trajectory& guess) const {
     if (!(guess.t(i) >= guess.t(i - 1))) fail("initial guess: times must not decrease");
   const Problem& P = problem_;
   Eigen::VectorXd lower(n_), upper(n_);
-  variable_bounds(lower, upper);
+  variableBounds(lower, upper);
   Eigen::VectorXd z = Eigen::VectorXd::Zero(n_);
-  const double T = free_time() ? std::clamp(guess.t(K - 1), std::max(P.free_time->min, 1e-12), P.free_time->max)
+  const double T = freeTime() ? std::clamp(guess.t(K - 1), std::max(P.free_time->min, 1e-12), P.free_time->max)
                                : P.duration;
-  if (free_time()) z(time_index_) = T;
+  if (freeTime()) z(time_index_) = T;
   double peak = 0.0;
   for (int j = 0; j < nodes(); ++j) {
     const double t = T * node_fraction_(j);
@@ -447,23 +455,23 @@ Eigen::VectorXd Transcription::initial_guess(const Trajectory& guess) const {
       x = (1.0 - w) * guess.x.col(hi - 1) + w * guess.x.col(hi);
       u = (1.0 - w) * guess.u.col(hi - 1) + w * guess.u.col(hi);
     }
-    z.segment(state_index(j), nx_) = x;
-    z.segment(control_index(j), nu_) = u;
+    z.segment(stateIndex(j), nx_) = x;
+    z.segment(controlIndex(j), nu_) = u;
     if (nu_ > 0) peak = std::max(peak, u.cwiseAbs().maxCoeff());
   }
-  if (has_peak()) z(peak_index_) = peak;
+  if (hasPeak()) z(peak_index_) = peak;
   return z.cwiseMax(lower).cwiseMin(upper);  // fixed entries take their values
 }
 
 Trajectory Transcription::trajectory(const ConstVectorRef& z) const {
   Trajectory tr;
-  tr.t = node_times(z);
+  tr.t = nodeTimes(z);
   tr.x.resize(nx_, nodes());
   tr.u.resize(nu_, nodes());
   tr.node.resize(static_cast<std::size_t>(nodes()));
   for (int j = 0; j < nodes(); ++j) {
-    tr.x.col(j) = z.segment(state_index(j), nx_);
-    tr.u.col(j) = z.segment(control_index(j), nu_);
+    tr.x.col(j) = z.segment(stateIndex(j), nx_);
+    tr.u.col(j) = z.segment(controlIndex(j), nu_);
     tr.node[static_cast<std::size_t>(j)] = j % p_ == 0 ? 0 : 1;
   }
   return tr;
@@ -477,7 +485,7 @@ TrapezoidalCollocation::TrapezoidalCollocation(const ContinuousDynamics& dynamic
                     Scheme{1, {{{0, -1.0, -0.5}, {1, 1.0, -0.5}}}, {0.5, 0.5}}) {}
 
 void TrapezoidalCollocation::control(const ConstVectorRef& z, int interval, double sigma, VectorRef u) const {
-  u = (1.0 - sigma) * z.segment(control_index(interval), nu()) + sigma * z.segment(control_index(interval + 1), nu());
+  u = (1.0 - sigma) * z.segment(controlIndex(interval), nu()) + sigma * z.segment(controlIndex(interval + 1), nu());
 }
 
 HermiteSimpsonCollocation::HermiteSimpsonCollocation(const ContinuousDynamics& dynamics, Problem problem,
@@ -495,9 +503,27 @@ void HermiteSimpsonCollocation::control(const ConstVectorRef& z, int interval, d
   const double l0 = 2.0 * (sigma - 0.5) * (sigma - 1.0);
   const double lm = -4.0 * sigma * (sigma - 1.0);
   const double l1 = 2.0 * sigma * (sigma - 0.5);
-  const int k = knot_node(interval);
-  u = l0 * z.segment(control_index(k), nu()) + lm * z.segment(control_index(k + 1), nu()) +
-      l1 * z.segment(control_index(k + 2), nu());
+  const int k = knotNode(interval);
+  u = l0 * z.segment(controlIndex(k), nu()) + lm * z.segment(controlIndex(k + 1), nu()) +
+      l1 * z.segment(controlIndex(k + 2), nu());
+}
+
+std::string_view Transcription::methodName(Method method) {
+  return method == Method::Trapezoidal ? "trapezoidal" : "hermite-simpson";
+}
+
+Transcription::Method Transcription::methodFromName(std::string_view name) {
+  if (name == "trapezoidal") return Method::Trapezoidal;
+  if (name == "hermite-simpson") return Method::HermiteSimpson;
+  throw std::invalid_argument("unknown transcription method \"" + std::string(name) +
+                              "\": expected \"trapezoidal\" or \"hermite-simpson\"");
+}
+
+std::unique_ptr<Transcription> makeTranscription(Transcription::Method method, const ContinuousDynamics& dynamics,
+                                                 Problem problem, Mesh mesh, const PathConstraint* path) {
+  if (method == Transcription::Method::Trapezoidal)
+    return std::make_unique<TrapezoidalCollocation>(dynamics, std::move(problem), std::move(mesh), path);
+  return std::make_unique<HermiteSimpsonCollocation>(dynamics, std::move(problem), std::move(mesh), path);
 }
 
 }  // namespace armopt::optimal_control

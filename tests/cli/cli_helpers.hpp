@@ -2,7 +2,8 @@
 // directory per test, capture stdout, stderr and the exit code, and read the files it writes.
 #pragma once
 
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
+#include "armopt/dynamics/model.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -93,9 +94,9 @@ inline std::string args(std::initializer_list<std::string> list) {
   return s;
 }
 
-inline armopt::dynamics::Table parseTable(const std::string& csv, const std::string& source = "stdout") {
+inline armopt::core::Table parseTable(const std::string& csv, const std::string& source = "stdout") {
   std::istringstream in(csv);
-  return armopt::dynamics::parseCsv(in, source);
+  return armopt::core::parseCsv(in, source);
 }
 
 inline std::vector<std::string> lines(const std::string& text) {

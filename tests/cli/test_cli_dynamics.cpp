@@ -1,4 +1,4 @@
-// `armopt dynamics` end to end: the reference tables (design.md's worked values), columns found by
+// `armopt dynamics` end to end: the reference tables (the worked values in tests/data), columns found by
 // name, stdout vs --out, a model of the test's own with a closed-form answer, and every kind of bad
 // input refused with one stderr line and no output file. Also `armopt --help`.
 #include "cli_helpers.hpp"
@@ -16,7 +16,7 @@ namespace ad = armopt::dynamics;
 class CliDynamics : public CliTest {};
 
 // Every column of `expected`, found by name in `actual`, to tol * max(1, |expected|).
-void expectTablesNear(const ad::Table& actual, const ad::Table& expected, double tol) {
+void expectTablesNear(const armopt::core::Table& actual, const armopt::core::Table& expected, double tol) {
   ASSERT_EQ(actual.names, expected.names);
   ASSERT_EQ(actual.rows(), expected.rows());
   for (const auto& name : expected.names)
@@ -28,22 +28,22 @@ std::string referenceStates() { return sourcePath("tests/data/states.csv"); }
 TEST_F(CliDynamics, ReproducesTheReferenceArm) {
   const auto r = run(args({"dynamics", "--model", defaultModel(), "--states", referenceStates()}));
   expectSuccess(r);
-  const ad::Table expected = ad::readCsv(sourcePath("tests/data/expected_arm3.csv"));
+  const armopt::core::Table expected = armopt::core::readCsv(sourcePath("tests/data/expected_arm3.csv"));
   expectTablesNear(parseTable(r.out), expected, 1e-12);
 }
 
 TEST_F(CliDynamics, ReproducesTheReferenceArmWithPins) {
   const auto r = run(args({"dynamics", "--model", sourcePath("tests/data/arm3_pins.json"), "--states", referenceStates()}));
   expectSuccess(r);
-  const ad::Table expected = ad::readCsv(sourcePath("tests/data/expected_arm3_pins.csv"));
+  const armopt::core::Table expected = armopt::core::readCsv(sourcePath("tests/data/expected_arm3_pins.csv"));
   expectTablesNear(parseTable(r.out), expected, 1e-12);
 }
 
 TEST_F(CliDynamics, OutputColumnsAreInTheDocumentedOrder) {
   const auto r = run(args({"dynamics", "--model", defaultModel(), "--states", referenceStates()}));
   expectSuccess(r);
-  const ad::Table t = parseTable(r.out);
-  // design.md: qdd1..qddn, then fi_x, fi_y, fi_z, ri_1, ri_2 for i = 1..n.
+  const armopt::core::Table t = parseTable(r.out);
+  // docs/formats.md: qdd1..qddn, then fi_x, fi_y, fi_z, ri_1, ri_2 for i = 1..n.
   std::vector<std::string> expected{"qdd1", "qdd2", "qdd3"};
   for (int i = 1; i <= 3; ++i) {
     const std::string k = std::to_string(i);
@@ -54,13 +54,13 @@ TEST_F(CliDynamics, OutputColumnsAreInTheDocumentedOrder) {
     }
   }
   EXPECT_EQ(t.names, expected);
-  EXPECT_EQ(t.rows(), ad::readCsv(referenceStates()).rows());
+  EXPECT_EQ(t.rows(), armopt::core::readCsv(referenceStates()).rows());
 }
 
 // Columns are found by name, in any order; unknown columns (and t) are ignored: a shuffled copy
 // of states.csv with an extra column gives byte for byte the same output.
 TEST_F(CliDynamics, FindsColumnsByNameInAnyOrder) {
-  const ad::Table states = ad::readCsv(referenceStates());
+  const armopt::core::Table states = armopt::core::readCsv(referenceStates());
   const std::vector<std::string> order{"u2", "note", "qd3", "q1", "t", "u3", "qd1", "q3", "u1", "qd2", "q2"};
   std::string csv;
   for (std::size_t k = 0; k < order.size(); ++k) {
@@ -75,7 +75,7 @@ TEST_F(CliDynamics, FindsColumnsByNameInAnyOrder) {
       else if (order[k] == "t") v = 0.1 * r;
       else v = states.values(r, states.index(order[k]));
       if (k) csv += ',';
-      csv += ad::formatNumber(v);
+      csv += armopt::core::formatNumber(v);
     }
     csv += "\n";
   }
@@ -86,7 +86,7 @@ TEST_F(CliDynamics, FindsColumnsByNameInAnyOrder) {
   expectSuccess(plain);
   expectSuccess(shuffled);
   EXPECT_EQ(shuffled.out, plain.out);
-  expectTablesNear(parseTable(shuffled.out), ad::readCsv(sourcePath("tests/data/expected_arm3.csv")), 1e-12);
+  expectTablesNear(parseTable(shuffled.out), armopt::core::readCsv(sourcePath("tests/data/expected_arm3.csv")), 1e-12);
 }
 
 TEST_F(CliDynamics, StdoutAndOutFileAreIdentical) {
@@ -110,7 +110,7 @@ TEST_F(CliDynamics, StdoutAndOutFileAreIdentical) {
   const auto json_out = run(args({"dynamics", "--model", defaultModel(), "--states", referenceStates(), "--json"}));
   expectSuccess(json_out);
   const auto k = nlohmann::json::parse(json_out.out);
-  const ad::Table table = parseTable(to_stdout.out);
+  const armopt::core::Table table = parseTable(to_stdout.out);
   EXPECT_EQ(k.at("columns").get<std::vector<std::string>>(), table.names);
   EXPECT_EQ(jsonMatrix(k.at("values")), table.values);  // 17 digits both ways: exact
 }
@@ -134,14 +134,14 @@ TEST_F(CliDynamics, PendulumOfItsOwnMatchesTheClosedForm) {
   const std::vector<std::array<double, 3>> states{{0.0, 0.0, 0.0}, {-std::numbers::pi / 2, 0.0, 0.0},
                                                   {0.7, -2.0, 1.5}, {2.5, 3.0, -0.4}};
   std::string csv = "u1,q1,qd1\n";
-  for (const auto& x : states) csv += ad::formatNumber(x[2]) + "," + ad::formatNumber(x[0]) + "," + ad::formatNumber(x[1]) + "\n";
+  for (const auto& x : states) csv += armopt::core::formatNumber(x[2]) + "," + armopt::core::formatNumber(x[0]) + "," + armopt::core::formatNumber(x[1]) + "\n";
   writeFile(path("states.csv"), csv);
 
   const auto at_joint = run(args({"dynamics", "--model", "pendulum.json", "--states", "states.csv"}));
   const auto at_pin = run(args({"dynamics", "--model", "pendulum_pin.json", "--states", "states.csv"}));
   expectSuccess(at_joint);
   expectSuccess(at_pin);
-  const ad::Table a = parseTable(at_joint.out), b = parseTable(at_pin.out);
+  const armopt::core::Table a = parseTable(at_joint.out), b = parseTable(at_pin.out);
   ASSERT_EQ(a.names, (std::vector<std::string>{"qdd1", "f1_x", "f1_y", "f1_z", "r1_1", "r1_2"}));
   for (std::size_t r = 0; r < states.size(); ++r) {
     const double q = states[r][0], qd = states[r][1], u = states[r][2];

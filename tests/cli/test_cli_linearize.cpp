@@ -84,7 +84,7 @@ TEST_F(CliLinearize, StepJacobiansAreIPlusHAToSecondOrder) {
   const double hs[2] = {1e-2, 1e-3};
   for (int k = 0; k < 2; ++k) {
     const double h = hs[k];
-    const AB s = linearize(args({"--method", "jet", "--dt", ::armopt::dynamics::formatNumber(h)}));
+    const AB s = linearize(args({"--method", "jet", "--dt", ::armopt::core::formatNumber(h)}));
     ASSERT_EQ(s.A.rows(), 6);
     ASSERT_EQ(s.B.cols(), 3);
     ex[k] = (s.A - I - h * c.A).cwiseAbs().maxCoeff();
@@ -95,10 +95,10 @@ TEST_F(CliLinearize, StepJacobiansAreIPlusHAToSecondOrder) {
     EXPECT_GT(ex[k], 0.0);
     // The two exact routes agree (Jets through RNEA + the RK4 chain rule, and Jets pushed
     // through the stages themselves), and central differences of the step agree with them.
-    const AB sd = linearize(args({"--method", "jet-direct", "--dt", ::armopt::dynamics::formatNumber(h)}));
+    const AB sd = linearize(args({"--method", "jet-direct", "--dt", ::armopt::core::formatNumber(h)}));
     expectNear(s.A, sd.A, 1e-12, "Phi_x jet vs jet-direct");
     expectNear(s.B, sd.B, 1e-12, "Phi_u jet vs jet-direct");
-    const AB sc = linearize(args({"--dt", ::armopt::dynamics::formatNumber(h)}));
+    const AB sc = linearize(args({"--dt", ::armopt::core::formatNumber(h)}));
     expectNear(sc.A, s.A, 1e-7 * s.A.cwiseAbs().maxCoeff(), "Phi_x central vs jet");
     expectNear(sc.B, s.B, 1e-7 * s.A.cwiseAbs().maxCoeff(), "Phi_u central vs jet");
   }

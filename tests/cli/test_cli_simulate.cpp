@@ -26,14 +26,14 @@ class CliSimulate : public CliTest {
 
 TEST_F(CliSimulate, SamplesAtEveryPeriodUpToTheDurationInclusive) {
   simulate(args({"--duration", "1", "--rate", "30", "--out", "L.csv"}));
-  const ad::Table log = ad::readCsv(path("L.csv"));
+  const armopt::core::Table log = armopt::core::readCsv(path("L.csv"));
   std::vector<std::string> names{"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"};
   EXPECT_EQ(log.names, names);
   ASSERT_EQ(log.rows(), 31);
   for (int k = 0; k < 31; ++k) EXPECT_DOUBLE_EQ(log.column("t")[k], k / 30.0) << k;
   EXPECT_EQ(log.column("t")[30], 1.0);
   // The first sample is the initial state itself; without --inputs the torques are zero.
-  const Eigen::VectorXd x0 = ad::parseNumberList(kX0, "x0");
+  const Eigen::VectorXd x0 = armopt::core::parseNumberList(kX0, "x0");
   for (int i = 0; i < 3; ++i) {
     EXPECT_EQ(log.column(indexed("q", i + 1))[0], x0[i]);
     EXPECT_EQ(log.column(indexed("qd", i + 1))[0], x0[3 + i]);
@@ -42,7 +42,7 @@ TEST_F(CliSimulate, SamplesAtEveryPeriodUpToTheDurationInclusive) {
 
   // A duration that is not a whole number of periods ends at the last sample before it.
   simulate(args({"--duration", "0.105", "--rate", "100", "--out", "M.csv"}));
-  const ad::Table short_log = ad::readCsv(path("M.csv"));
+  const armopt::core::Table short_log = armopt::core::readCsv(path("M.csv"));
   ASSERT_EQ(short_log.rows(), 11);
   EXPECT_DOUBLE_EQ(short_log.column("t")[10], 0.1);
 }
@@ -56,7 +56,7 @@ TEST_F(CliSimulate, InputsAreHeldBetweenRowsAndPastTheEnd) {
             "0,0.1,9,-1,0.5\n"
             "2,0.25,9,0,0\n");
   simulate(args({"--inputs", "U.csv", "--duration", "0.5", "--rate", "100", "--out", "L.csv"}));
-  const ad::Table log = ad::readCsv(path("L.csv"));
+  const armopt::core::Table log = armopt::core::readCsv(path("L.csv"));
   ASSERT_EQ(log.rows(), 51);
   const Eigen::MatrixXd u = log.columns("u", 3);
   for (int k = 0; k < log.rows(); ++k) {
@@ -69,7 +69,7 @@ TEST_F(CliSimulate, InputsAreHeldBetweenRowsAndPastTheEnd) {
   }
   // The torque acts on the motion: the same start without inputs goes elsewhere.
   simulate(args({"--duration", "0.5", "--rate", "100", "--out", "Z.csv"}));
-  const ad::Table free = ad::readCsv(path("Z.csv"));
+  const armopt::core::Table free = armopt::core::readCsv(path("Z.csv"));
   EXPECT_GT((free.columns("q", 3).bottomRows(1) - log.columns("q", 3).bottomRows(1)).norm(), 1e-3);
 }
 
@@ -83,8 +83,8 @@ TEST_F(CliSimulate, DynamicsOfTheLogMatchFiniteDifferencesOfQd) {
   simulate(args({"--inputs", "U.csv", "--duration", "0.6", "--rate", "1000", "--out", "L.csv"}));
   const auto d = run(args({"dynamics", "--model", defaultModel(), "--states", "L.csv", "--out", "D.csv"}));
   expectSuccess(d);
-  const ad::Table log = ad::readCsv(path("L.csv"));
-  const ad::Table acc = ad::readCsv(path("D.csv"));
+  const armopt::core::Table log = armopt::core::readCsv(path("L.csv"));
+  const armopt::core::Table acc = armopt::core::readCsv(path("D.csv"));
   ASSERT_EQ(log.rows(), 601);
   ASSERT_EQ(acc.rows(), 601);
   const Eigen::MatrixXd qd = log.columns("qd", 3);
@@ -126,9 +126,9 @@ TEST_F(CliSimulate, NoiseIsReproducibleForASeedAndDiffersBetweenSeeds) {
   EXPECT_EQ(readFile(path("default.csv")), readFile(path("zero.csv")));  // seed 0 by default
   EXPECT_NE(readFile(path("default.csv")), readFile(path("a.csv")));
 
-  const ad::Table clean = ad::readCsv(path("clean.csv"));
+  const armopt::core::Table clean = armopt::core::readCsv(path("clean.csv"));
   for (const char* f : {"a.csv", "c.csv"}) {
-    const ad::Table noisy = ad::readCsv(path(f));
+    const armopt::core::Table noisy = armopt::core::readCsv(path(f));
     EXPECT_EQ(noisy.column("t"), clean.column("t"));
     EXPECT_EQ(noisy.columns("u", 3), clean.columns("u", 3));  // the recorded u is the true u
     for (const auto& [prefix, sigma] : {std::pair<std::string, double>{"q", 1e-3}, {"qd", 1e-2}}) {
@@ -141,8 +141,8 @@ TEST_F(CliSimulate, NoiseIsReproducibleForASeedAndDiffersBetweenSeeds) {
     }
   }
   // Different seeds: independent draws (the differences are essentially uncorrelated).
-  const Eigen::MatrixXd ea = ad::readCsv(path("a.csv")).columns("q", 3) - clean.columns("q", 3);
-  const Eigen::MatrixXd ec = ad::readCsv(path("c.csv")).columns("q", 3) - clean.columns("q", 3);
+  const Eigen::MatrixXd ea = armopt::core::readCsv(path("a.csv")).columns("q", 3) - clean.columns("q", 3);
+  const Eigen::MatrixXd ec = armopt::core::readCsv(path("c.csv")).columns("q", 3) - clean.columns("q", 3);
   const double corr = (ea.array() * ec.array()).sum() / (ea.norm() * ec.norm());
   EXPECT_LT(std::abs(corr), 0.2);
 }
@@ -168,9 +168,9 @@ TEST_F(CliSimulate, RelativeToleranceIsHonoured) {
   EXPECT_LT(s7, s10);
   EXPECT_LT(s10, s_ref);
 
-  const ad::Table ref = ad::readCsv(path("ref.csv"));
+  const armopt::core::Table ref = armopt::core::readCsv(path("ref.csv"));
   auto error = [&](const char* f) {
-    const ad::Table t = ad::readCsv(path(f));
+    const armopt::core::Table t = armopt::core::readCsv(path(f));
     const Eigen::MatrixXd d = t.values.middleCols(1, 6) - ref.values.middleCols(1, 6);
     return d.cwiseAbs().maxCoeff();
   };
@@ -188,7 +188,7 @@ TEST_F(CliSimulate, PrintsASummaryOrJson) {
 
   const auto json = simulate(args({"--duration", "0.5", "--rate", "20", "--out", "J.csv", "--json"}));
   const auto j = nlohmann::json::parse(json.out);
-  const ad::Table log = ad::readCsv(path("J.csv"));
+  const armopt::core::Table log = armopt::core::readCsv(path("J.csv"));
   EXPECT_EQ(j.at("samples").get<int>(), log.rows());
   EXPECT_EQ(j.at("out"), "J.csv");
   EXPECT_GT(j.at("steps").get<long>(), 0);

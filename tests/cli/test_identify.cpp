@@ -1,7 +1,7 @@
 // `armopt identify` end to end: `armopt simulate` records a log of a "true" arm (densities x1.1,
 // x0.9, x1.1 and k = 0.35 instead of the model's 2700 and 0.2) under torques written by the test,
 // `armopt identify` recovers it from the nominal model, and the fit JSON carries every field of
-// design.md; subsets, per-joint friction, logs without velocities, given noise levels, the robust
+// docs/formats.md; subsets, per-joint friction, logs without velocities, given noise levels, the robust
 // loss, a log that does not excite a parameter, and bad input refused with one line and no file.
 #include "cli_helpers.hpp"
 
@@ -43,8 +43,8 @@ class CliIdentify : public CliTest {
       const double u1 = u1_scale * (6 * std::sin(1.3 * s) + 4 * std::sin(3.7 * s + 0.4) + 2 * std::sin(7.9 * s + 1.0));
       const double u2 = 8 * std::sin(1.9 * s + 0.3) + 5 * std::sin(4.3 * s + 1.1) + 3 * std::sin(9.1 * s);
       const double u3 = 3 * std::sin(2.3 * s + 0.7) + 2 * std::sin(5.3 * s + 0.2) + std::sin(11.3 * s);
-      csv += ad::formatNumber(s) + "," + ad::formatNumber(u1) + "," + ad::formatNumber(u2) + "," +
-             ad::formatNumber(u3) + "\n";
+      csv += armopt::core::formatNumber(s) + "," + armopt::core::formatNumber(u1) + "," + armopt::core::formatNumber(u2) + "," +
+             armopt::core::formatNumber(u3) + "\n";
     }
     writeFile(path(name), csv);
   }
@@ -69,7 +69,7 @@ TEST_F(CliIdentify, RoundTripRecoversTheTruthWithItsStandardErrors) {
   for (const char* part : {"density1", "density2", "density3", "friction", "estimate", "std", "model", "wrote fit.json"})
     EXPECT_NE(r.out.find(part), std::string::npos) << part << "\n" << r.out;
   const json fit = readJson(path("fit.json"));
-  // design.md's fields.
+  // the documented fields.
   for (const char* key : {"densities", "friction", "initial_state", "parameters", "correlation", "warnings",
                           "rms_residual", "iterations", "converged", "solve_seconds"})
     EXPECT_TRUE(fit.contains(key)) << key;
@@ -86,7 +86,7 @@ TEST_F(CliIdentify, RoundTripRecoversTheTruthWithItsStandardErrors) {
     EXPECT_LT(std::abs(value[j] - kTruth[j]), 4.0 * std[j]) << j;
   }
   ASSERT_EQ(fit["initial_state"].size(), 6u);
-  const Eigen::VectorXd x0 = ad::parseNumberList(kX0, "x0");
+  const Eigen::VectorXd x0 = armopt::core::parseNumberList(kX0, "x0");
   for (int i = 0; i < 6; ++i) EXPECT_LT(std::abs(fit["initial_state"][i].get<double>() - x0[i]), 1e-2);
   const Eigen::MatrixXd C = jsonMatrix(fit["correlation"]);
   ASSERT_EQ(C.rows(), 4);
@@ -129,11 +129,11 @@ TEST_F(CliIdentify, LogWithoutVelocitiesAndGivenNoiseLevel) {
   writeInputs("U.csv", 5.0);
   simulateLog("full.csv", 5.0, "0.001", "0");
   // Drop the velocity columns (and shuffle the rest): columns are found by name.
-  const ad::Table full = ad::readCsv(path("full.csv"));
+  const armopt::core::Table full = armopt::core::readCsv(path("full.csv"));
   std::vector<std::string> names{"u3", "q2", "t", "u1", "q1", "q3", "u2"};
   Eigen::MatrixXd values(full.rows(), static_cast<Eigen::Index>(names.size()));
   for (std::size_t c = 0; c < names.size(); ++c) values.col(static_cast<Eigen::Index>(c)) = full.column(names[c]);
-  ad::writeCsv(path("L.csv"), names, values);
+  armopt::core::writeCsv(path("L.csv"), names, values);
   const auto r = run(args({"identify", "--model", defaultModel(), "--log", "L.csv", "--sigma-q", "0.001", "--out",
                            "fit.json", "--json"}));
   expectSuccess(r);

@@ -26,22 +26,22 @@ TEST_F(CliExcite, DesignReplaysThroughSimulate) {
   EXPECT_LE(j["log_det"].get<double>(), j["baseline_log_det"].get<double>());
   ASSERT_EQ(j["predicted_std"].size(), 4u);
   for (int k = 0; k < 4; ++k) EXPECT_GT(j["predicted_std"][k].get<double>(), 0.0);
-  const ad::Table u = ad::readCsv(path("U.csv"));
+  const armopt::core::Table u = armopt::core::readCsv(path("U.csv"));
   EXPECT_EQ(u.names, (std::vector<std::string>{"t", "u1", "u2", "u3"}));
   ASSERT_EQ(u.rows(), 151);
   EXPECT_LE(u.columns("u", 3).col(0).cwiseAbs().maxCoeff(), 20.0 + 1e-12);
   EXPECT_LE(u.columns("u", 3).col(2).cwiseAbs().maxCoeff(), 8.0 + 1e-12);
-  EXPECT_TRUE(ad::readCsv(path("B.csv")).has("u3"));
+  EXPECT_TRUE(armopt::core::readCsv(path("B.csv")).has("u3"));
   // Replay: the log records the designed torques at its samples.
   std::string x0;
   for (const auto& v : j["x0"]) {
     if (!x0.empty()) x0 += ',';
-    x0 += ad::formatNumber(v.get<double>());
+    x0 += armopt::core::formatNumber(v.get<double>());
   }
   const auto s = run(args({"simulate", "--model", defaultModel(), "--x0", x0, "--inputs", "U.csv", "--duration", "3",
                            "--rate", "50", "--out", "L.csv"}));
   expectSuccess(s);
-  const ad::Table log = ad::readCsv(path("L.csv"));
+  const armopt::core::Table log = armopt::core::readCsv(path("L.csv"));
   EXPECT_EQ(log.columns("u", 3), u.columns("u", 3));
   EXPECT_LE(log.columns("qd", 3).cwiseAbs().maxCoeff(), 6.0 * 1.001);
 }

@@ -1,5 +1,5 @@
 // `armopt optimize` end to end: the trajectory CSV (columns, rows, node markers) and the summary
-// JSON (every field of design.md), --json, the local-error warning, a failed solve (non-zero exit,
+// JSON (every field of docs/formats.md), --json, the local-error warning, a failed solve (non-zero exit,
 // one plain stderr line, files written for inspection) and bad input (one line naming the key, no
 // file written).
 #include "cli_helpers.hpp"
@@ -32,18 +32,22 @@ const std::vector<std::string> kSummaryFields = {"status",     "success",   "cos
                                                  "solve_seconds", "max_defect", "local_error",
                                                  "resimulation_error", "variables", "constraints"};
 
+// MT-1 as shipped (N = 50), with a tolerance its local error meets (3.3e-3, knots and midpoints):
+// no refinement, no warning, so stderr stays empty.
 TEST_F(CliOptimize, WritesTheTrajectoryAndTheSummary) {
-  const auto r = run(args({"optimize", "--problem", sourcePath("examples/problems/min_torque.json"), "--out", "traj.csv",
-                           "--summary", "s.json"}));
+  json j = minTorque();
+  j["transcription"]["tolerance"] = 5e-3;
+  writeProblem(j);
+  const auto r = run(args({"optimize", "--problem", "p.json", "--out", "traj.csv", "--summary", "s.json"}));
   expectSuccess(r);
   for (const char* part : {"status: Solve_Succeeded", "cost: 150.4282", "iterations: ", "local error: ", "solve time: "})
     EXPECT_NE(r.out.find(part), std::string::npos) << part << " missing in:\n" << r.out;
   // The multipliers beside the trajectory (for a warm start); no temporary file left.
-  EXPECT_EQ(files(), (std::set<std::string>{"traj.csv", "traj.duals.json", "s.json"}));
+  EXPECT_EQ(files(), (std::set<std::string>{"p.json", "traj.csv", "traj.duals.json", "s.json"}));
   for (const char* part : {"solve time: ", " s (functions ", " s, solver "})
     EXPECT_NE(r.out.find(part), std::string::npos) << part << " missing in:\n" << r.out;
 
-  const armopt::dynamics::Table t = armopt::dynamics::readCsv(path("traj.csv"));
+  const armopt::core::Table t = armopt::core::readCsv(path("traj.csv"));
   EXPECT_EQ(t.names, (std::vector<std::string>{"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3", "node"}));
   ASSERT_EQ(t.rows(), 101);  // 50 Hermite-Simpson intervals: knots and midpoints
   const Eigen::VectorXd time = t.column("t"), node = t.column("node");
@@ -67,7 +71,15 @@ TEST_F(CliOptimize, WritesTheTrajectoryAndTheSummary) {
   EXPECT_GT(s["iterations"].get<int>(), 0);
   EXPECT_GT(s["solve_seconds"].get<double>(), 0.0);
   EXPECT_LT(s["max_defect"].get<double>(), 1e-6);
-  EXPECT_LT(s["local_error"].get<double>(), 1e-3);
+  EXPECT_LT(s["local_error"].get<double>(), 5e-3);
+  EXPECT_EQ(s["tolerance_met"], true);
+  EXPECT_EQ(s["refinements"], 0);
+  EXPECT_EQ(s["refinement_stop"], "tolerance met");
+  for (const char* f : {"local_error_relative", "max_scaled_defect", "replay_control_overshoot", "acceptable", "iterate",
+                        "start_processes"})
+    EXPECT_TRUE(s.contains(f)) << f;
+  EXPECT_GT(s["max_scaled_defect"].get<double>(), s["max_defect"].get<double>());  // divided by h < 1 s
+  EXPECT_EQ(s["iterate"], "solution");
   EXPECT_GT(s["resimulation_error"].get<double>(), 0.0);
   EXPECT_EQ(s["variables"], 101 * 9);
   EXPECT_EQ(s["constraints"], 50 * 2 * 6);
@@ -97,8 +109,10 @@ TEST_F(CliOptimize, NoDualsWritesTheTrajectoryOnly) {
 }
 
 TEST_F(CliOptimize, JsonPrintsTheSummary) {
-  const auto r = run(args({"optimize", "--problem", sourcePath("examples/problems/min_torque.json"), "--out", "traj.csv",
-                           "--summary", "s.json", "--json"}));
+  json j = minTorque();
+  j["transcription"]["tolerance"] = 5e-3;
+  writeProblem(j);
+  const auto r = run(args({"optimize", "--problem", "p.json", "--out", "traj.csv", "--summary", "s.json", "--json"}));
   expectSuccess(r);
   const json out = json::parse(r.out);
   const json file = json::parse(readFile(path("s.json")));
@@ -115,7 +129,7 @@ TEST_F(CliOptimize, TrapezoidalHasKnotsOnlyAndWarnsAboutALargeLocalError) {
   ASSERT_EQ(l.size(), 1u) << r.err;
   EXPECT_NE(l[0].find("armopt optimize: warning: local error"), std::string::npos) << r.err;
   EXPECT_NE(l[0].find("default tolerance 0.001"), std::string::npos) << r.err;
-  const armopt::dynamics::Table t = armopt::dynamics::readCsv(path("traj.csv"));
+  const armopt::core::Table t = armopt::core::readCsv(path("traj.csv"));
   ASSERT_EQ(t.rows(), 11);
   EXPECT_EQ(t.column("node"), Eigen::VectorXd::Zero(11));
 }
@@ -171,7 +185,7 @@ TEST_F(CliOptimize, AFailedSolveSaysSoAndExitsNonZero) {
   const json s = json::parse(readFile(path("s.json")));
   EXPECT_EQ(s["success"], false);
   EXPECT_NE(s["status"], "Solve_Succeeded");
-  EXPECT_EQ(armopt::dynamics::readCsv(path("traj.csv")).rows(), 21);
+  EXPECT_EQ(armopt::core::readCsv(path("traj.csv")).rows(), 21);
   EXPECT_NE(r.out.find("(not solved)"), std::string::npos) << r.out;
 }
 
@@ -206,6 +220,34 @@ TEST_F(CliOptimize, BadInputIsRefusedWithOneLineAndNoFile) {
   const auto zero = run(args({"optimize", "--problem", "p.json", "--out", "traj.csv", "--starts", "0"}));
   EXPECT_NE(zero.code, 0);
   EXPECT_EQ(files(), before);
+  // An output that is an input, or another output, is refused before anything is written; the
+  // paths are compared resolved (./p.json is p.json), not as typed.
+  const std::string problem_text = readFile(path("p.json"));
+  expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "./p.json"})), "armopt optimize: ",
+                {"--out", "--problem", "overwritten"}, before);
+  expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "t.csv", "--summary", "t.csv"})),
+                "armopt optimize: ", {"--summary", "--out", "another output"}, before);
+  expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "t.csv", "--summary", "t.duals.json"})),
+                "armopt optimize: ", {"--summary", "duals"}, before);
+  EXPECT_EQ(readFile(path("p.json")), problem_text);
+  // Ipopt options are typed by Ipopt's registry; an unknown one is named, and NLopt takes none.
+  expectFailure(run(args({"optimize", "--problem", "p.json", "--out", "t.csv", "--ipopt", "bogus=1"})),
+                "armopt optimize: ", {"bogus"}, before);
+  json nl = minTorque();
+  nl["solver"] = {{"name", "nlopt"}};
+  writeProblem(nl, "nl.json");
+  before = files();
+  expectFailure(run(args({"optimize", "--problem", "nl.json", "--out", "t.csv", "--ipopt", "mu_init=1"})),
+                "armopt optimize: ", {"--ipopt", "nlopt"}, before);
+}
+
+TEST_F(CliOptimize, IpoptOptionsWrittenLikeIntegersAreNumbers) {
+  json j = minTorque();
+  j["transcription"]["intervals"] = 10;
+  writeProblem(j);
+  const auto r = run(args({"optimize", "--problem", "p.json", "--out", "t.csv", "--ipopt", "max_cpu_time=60",
+                           "--ipopt", "mu_init=1"}));
+  EXPECT_EQ(r.code, 0) << r.err;
 }
 
 TEST_F(CliOptimize, HelpDescribesEveryOption) {

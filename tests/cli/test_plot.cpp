@@ -5,6 +5,7 @@
 #include "cli_helpers.hpp"
 
 #include "armopt/app/plot.hpp"
+#include "armopt/arm_optimal_control/trajectory_file.hpp"
 #include "armopt/dynamics/kinematics.hpp"
 
 #include <cmath>
@@ -105,7 +106,7 @@ TEST_F(CliPlot, RefusesABadTableAndWritesNothing) {
   writeFile(path("four.csv"),
             "t,q1,q2,q3,q4,qd1,qd2,qd3,qd4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0,0,0,0,0,0\n1,0,0,0,0,0,0,0,0,0,0,0,0\n");
   before = files();
-  expectFailure(run(args({"plot", "--traj", "four.csv", "--out", "pics"})), "armopt plot: ", {"q4", "--model"},
+  expectFailure(run(args({"plot", "--traj", "four.csv", "--out", "pics"})), "armopt plot: ", {"q4", "another model"},
                 before);
 
   before = files();
@@ -185,19 +186,20 @@ TEST(PlotGeometry, PoseReachAndInterpolation) {
     EXPECT_TRUE(inside(p.skeleton.back()));
   }
 
-  armopt::app::PlotData d;
+  armopt::optimal_control::Trajectory d;
   d.t = Eigen::Vector3d(0.0, 0.5, 1.0);
-  d.q.resize(3, 1);
-  d.qd.resize(3, 1);
+  d.x.resize(2, 3);
+  d.u.resize(1, 3);
   // q = t^3 - t: a cubic, reproduced exactly by Hermite interpolation with its own slope.
   for (int r = 0; r < 3; ++r) {
     const double t = d.t[r];
-    d.q(r, 0) = t * t * t - t;
-    d.qd(r, 0) = 3 * t * t - 1;
+    d.x(0, r) = t * t * t - t;
+    d.x(1, r) = 3 * t * t - 1;
   }
-  for (double t : {0.0, 0.1, 0.37, 0.5, 0.77, 1.0}) EXPECT_NEAR(armopt::app::interpolateQ(d, t)[0], t * t * t - t, 1e-15);
-  EXPECT_EQ(armopt::app::interpolateQ(d, -1.0)[0], d.q(0, 0));
-  EXPECT_EQ(armopt::app::interpolateQ(d, 2.0)[0], d.q(2, 0));
+  namespace aoc = armopt::arm_optimal_control;
+  for (double t : {0.0, 0.1, 0.37, 0.5, 0.77, 1.0}) EXPECT_NEAR(aoc::interpolateJointAngles(d, t)[0], t * t * t - t, 1e-15);
+  EXPECT_EQ(aoc::interpolateJointAngles(d, -1.0)[0], d.x(0, 0));
+  EXPECT_EQ(aoc::interpolateJointAngles(d, 2.0)[0], d.x(0, 2));
 }
 
 }  // namespace

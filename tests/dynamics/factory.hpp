@@ -95,7 +95,7 @@ inline Model randomModel(int n, std::mt19937& rng, const RandomModelOptions& opt
   return m;
 }
 
-// Model with every axis a coordinate axis of either sign (the design.md special cases).
+// Model with every axis a coordinate axis of either sign (the docs/formats.md special cases).
 inline Model randomCoordinateAxisModel(int n, std::mt19937& rng) {
   RandomModelOptions o;
   o.coordinate_axis_probability = 1.0;

@@ -2,7 +2,7 @@
 //
 // It shares no code with armopt's algorithms (nor with its kinematics, spatial algebra or mass
 // properties); it reads only the raw fields of the Model (density, size, axis, a, b, friction,
-// gravity) and re-derives everything from the conventions of design.md:
+// gravity) and re-derives everything from the conventions of docs/formats.md:
 //   R_i = R_(i-1) Rot(axis_i, q_i)            Rot by Rodrigues: I + sin q K + (1 - cos q) K^2
 //   p_i = c_(i-1) + R_(i-1) a_i               joint i in the world (c_0 = 0, R_0 = I)
 //   c_i = p_i + R_i b_i                       centre of mass of link i

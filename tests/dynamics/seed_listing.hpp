@@ -1,5 +1,5 @@
 // A faithful C++/Eigen transcription of the seed's MATLAB function GetRates (seed document
-// ../shared/seed/000_3e935835e03c0846.txt, "Homework 6 Solution", problem 2, hw6.m), kept in the
+// "Homework 6 Solution", problem 2, hw6.m), kept in the
 // tests as a witness: with every erratum corrected it must reproduce armopt's aba() and
 // constraintDynamics(); with the errata left in (SeedFixes{} = the listing as printed) it must
 // not. docs/derivation.md, section "Errata", explains each switch.

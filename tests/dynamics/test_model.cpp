@@ -89,7 +89,7 @@ TEST(Model, ExampleFileIsTheDefaultArm) {
     EXPECT_FALSE(l.pin_given);
     EXPECT_EQ(l.pin, l.a);  // the pin defaults to a
   }
-  // design.md's mass properties: m = density dx dy dz, J = m/12 diag(dy^2+dz^2, ...).
+  // docs/formats.md's mass properties: m = density dx dy dz, J = m/12 diag(dy^2+dz^2, ...).
   EXPECT_DOUBLE_EQ(arm.links[0].mass(), 2700.0 * 0.3 * 0.3 * 1.0);
   EXPECT_DOUBLE_EQ(arm.links[1].inertiaDiagonal().x(), 2700.0 * 0.06 * 0.5 * 0.06 / 12.0 * (0.25 + 0.0036));
   EXPECT_EQ(arm.frictionOf(2), 0.2);
@@ -161,6 +161,34 @@ TEST(Model, AxesAreNormalizedOnLoadAndSavedNormalized) {
   EXPECT_LE((r.links[1].axis - Eigen::Vector3d(0.3, -1.7, 2.9).normalized()).norm(), 4e-16);
 }
 
+TEST(Model, AxesOfAnyMagnitudeAreNormalized) {
+  // Squaring 1e200 overflows and squaring 1e-200 underflows: the axis is scaled before its norm.
+  json j = json::parse(readText(sourcePath("examples/models/arm3.json")));
+  j["links"][1].erase("pin");
+  auto axisOf = [&j](const Eigen::Vector3d& given) {
+    j["links"][1]["axis"] = {given.x(), given.y(), given.z()};
+    return modelFromJson(j, "axis").links[1].axis;
+  };
+  const std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> cases = {
+      {{1e200, 0, 0}, {1, 0, 0}},
+      {{0, -1e-200, 0}, {0, -1, 0}},
+      {{3e200, 4e200, 0}, {0.6, 0.8, 0}},
+      {{0, 3e-300, 4e-300}, {0, 0.6, 0.8}},
+      {{1.7e308, 0, 1.7e308}, Eigen::Vector3d(1, 0, 1).normalized()},
+      {{5e-324, 0, 0}, {1, 0, 0}},  // the smallest subnormal
+  };
+  for (const auto& [given, unit] : cases) {
+    Eigen::Vector3d axis;
+    ASSERT_NO_THROW(axis = axisOf(given)) << given.transpose();
+    EXPECT_LE((axis - unit).norm(), 2e-16) << given.transpose();
+  }
+  // Scaled by a power of two the direction is the same bit for bit, whatever the magnitude.
+  for (const Eigen::Vector3d d : {Eigen::Vector3d(3, 4, 0), Eigen::Vector3d(0.3, -1.7, 2.9)}) {
+    const Eigen::Vector3d plain = axisOf(d);
+    for (int p : {-1000, -700, -3, 5, 700, 1000}) EXPECT_EQ(axisOf(std::ldexp(1.0, p) * d), plain) << "2^" << p;
+  }
+}
+
 // ---- refusals ----
 
 // The default arm as JSON, to be spoiled one key at a time.
@@ -230,6 +258,10 @@ TEST(Model, BadModelsAreRefusedNamingKeyAndLink) {
       {"negative friction", [](json& j) { j["friction"] = -0.2; }, {"friction", ">= 0"}},
       {"negative friction entry", [](json& j) { j["friction"] = {0.1, 0.2, -0.3}; }, {"friction[2]", "joint 3", ">= 0"}},
       {"gravity not a number", [](json& j) { j["gravity"] = "down"; }, {"gravity", "number"}},
+      // docs/formats.md: no default for gravity or friction (a forgotten key would simulate another arm).
+      {"missing gravity", [](json& j) { j.erase("gravity"); }, {"src: gravity: missing"}},
+      {"missing friction", [](json& j) { j.erase("friction"); }, {"src: friction: missing"}},
+      {"name null", [](json& j) { j["name"] = nullptr; }, {"name", "string"}},
       {"name not a string", [](json& j) { j["name"] = 5; }, {"name", "string"}},
       {"pin off the axis line by 2e-9", link2("pin", json({0.25, 2e-9, 0.5})), {"pin", "link 2", "axis", "1e-9"}},
       {"pin off the axis line by 1 cm", link2("pin", json({0.2, 0.01, 0.5})), {"pin", "link 2", "axis"}},
@@ -244,7 +276,7 @@ TEST(Model, BadModelsAreRefusedNamingKeyAndLink) {
 }
 
 TEST(Model, PinTolerance) {
-  // design.md: a pin farther than 1e-9 m from the axis line through a is refused. Link 2 is about
+  // docs/formats.md: a pin farther than 1e-9 m from the axis line through a is refused. Link 2 is about
   // x through a = (0.2, 0, 0.5); an offset of 1e-10 m perpendicular to it is accepted (and kept as
   // given), 2e-9 m refused. The rounding of pin - a (~1e-17 m) is far below both.
   json j = goodJson();
@@ -300,6 +332,13 @@ TEST(Model, FileErrors) {
   const std::string nan = dir.file("nan.json");
   writeText(nan, std::string(text).replace(text.find("1e999"), 5, "NaN"));
   expectRefused([&] { loadModel(nan); }, {"nan.json", "JSON"}, "NaN");
+  // A key given twice is refused (nlohmann would keep the last one silently), naming it and the link.
+  std::string twice = readText(sourcePath("examples/models/arm3.json"));
+  twice.replace(twice.find(good_density), good_density.size(), "\"density\": -5, \"density\": 2700.0, \"size\": [0.06");
+  const std::string dup = dir.file("dup.json");
+  writeText(dup, twice);
+  expectRefused([&] { loadModel(dup); }, {"dup.json: links[1].density (link 2): duplicate key"}, "duplicate density");
+  expectRefused([&] { loadModel(dir.file("")); }, {"is a directory"}, "a directory");
   // The message of a good file that is not a model names the file.
   const std::string list = dir.file("list.json");
   writeText(list, "[1, 2, 3]");

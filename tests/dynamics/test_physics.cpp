@@ -4,7 +4,7 @@
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/kinematics.hpp"
 #include "armopt/dynamics/rnea.hpp"
 
@@ -22,6 +22,8 @@
 namespace {
 
 using namespace armopt::dynamics;
+using armopt::core::readCsv;
+using armopt::core::Table;
 using armopt::test::randomModel;
 using armopt::test::randomState;
 using armopt::test::scaleOf;
@@ -61,13 +63,9 @@ std::vector<Model> randomModels(unsigned seed, int per_size) {
 
 // ---- the worked reference tables ----
 
-// The tables live in ../shared/reference (design.md); tests/data is looked at first so that a
-// copy there takes precedence.
-std::string referenceFile(const std::string& name) {
-  const std::string local = sourcePath("tests/data/" + name);
-  if (std::filesystem::exists(local)) return local;
-  return sourcePath("../shared/reference/" + name);
-}
+// The worked reference tables (states and expected accelerations and loads, computed outside
+// armopt) are kept in tests/data.
+std::string referenceFile(const std::string& name) { return sourcePath("tests/data/" + name); }
 
 void checkReferenceTable(const std::string& model_path, const std::string& expected_name) {
   SCOPED_TRACE(expected_name);
@@ -314,7 +312,7 @@ TEST(Physics, PinsAlongTheAxisChangeOnlyTheReactionTorques) {
 TEST(Physics, NegatedAxisWithNegatedCoordinateMirrorsTheMotion) {
   // Rot(-axis, -q) = Rot(axis, q): negating joint j's axis together with q_j, qd_j and u_j is the
   // same machine in the same state, so qdd_j flips sign, the rest and every f stay. The reaction
-  // basis of -axis is [e_y e_z] again for +-x (design.md: either sign), and for a general axis
+  // basis of -axis is [e_y e_z] again for +-x (docs/formats.md: either sign), and for a general axis
   // e1' = unit(-axis x c) = -e1, e2' = (-axis) x e1' = e2: r_1 flips, r_2 stays.
   std::mt19937 rng(29);
   int coordinate = 0, general = 0;

@@ -66,7 +66,7 @@ seed::SeedFixes onlyLeftIn(Erratum e) {
   return f;
 }
 
-// ../shared/reference/arm3_pins.json: the default arm with the pins of joints 2 and 3 moved along
+// tests/data/arm3_pins.json: the default arm with the pins of joints 2 and 3 moved along
 // their axes (built here so the test does not depend on a file outside the repository).
 Model arm3Pins() {
   Model m = armopt::dynamics::defaultArm();
@@ -321,7 +321,7 @@ TEST(SeedListing, ErrataAreExactlyTheNamedEntries) {
   }
 }
 
-// (b) The listing as printed is wrong by more than 100 %. Row 2 of ../shared/reference/
+// (b) The listing as printed is wrong by more than 100 %. Row 2 of tests/data/
 // expected_arm3.csv (the arm horizontal, at rest, no torque: it falls) has
 // qdd = (0, -26.454018454723602, 39.217943973273513); the printed listing makes link 3 fall the
 // wrong way (qdd3 < 0). Over random states its error reaches several hundred per cent.

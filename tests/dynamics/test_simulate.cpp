@@ -2,7 +2,7 @@
 // frictionless arm, zero-order-hold inputs, noise statistics, RK4 against DOPRI5, CSV output.
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/data.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/kinematics.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/rnea.hpp"
@@ -69,9 +69,9 @@ double angularMomentumZ(const ad::Model& model, ad::Data& data, const VectorXd& 
   return L;
 }
 
-ad::Table tableFrom(const std::string& csv, const std::string& source = "inputs.csv") {
+armopt::core::Table tableFrom(const std::string& csv, const std::string& source = "inputs.csv") {
   std::istringstream in(csv);
-  return ad::parseCsv(in, source);
+  return armopt::core::parseCsv(in, source);
 }
 
 }  // namespace
@@ -230,7 +230,7 @@ TEST(SimulateConservation, AngularMomentumAboutZWhenU1IsZero) {
 TEST(SimulateZeroOrderHold, SamplesCarryTheHeldValue) {
   const ad::Model model = ad::defaultArm();
   // Columns in any order, an unknown one ignored; rows start after t = 0 and end before T.
-  const ad::Table table = tableFrom(
+  const armopt::core::Table table = tableFrom(
       "u2,t,note,u1,u3\n"
       "1,0.1,7,10,0.5\n"
       "2,0.25,7,20,1\n"
@@ -403,7 +403,7 @@ TEST(SimulateCsv, WritesColumnsAndRoundTrips) {
   const std::filesystem::path path =
       std::filesystem::temp_directory_path() / ("armopt_sim_test_" + std::to_string(::getpid()) + ".csv");
   ad::writeSimulationLog(path.string(), log);
-  const ad::Table t = ad::readCsv(path.string());
+  const armopt::core::Table t = armopt::core::readCsv(path.string());
   std::filesystem::remove(path);
   const std::vector<std::string> names{"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"};
   EXPECT_EQ(t.names, names);

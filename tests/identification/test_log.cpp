@@ -1,5 +1,5 @@
 // Reading logs (log.hpp) and naming what to fit (parameters.hpp).
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/identification/log.hpp"
 #include "armopt/identification/parameters.hpp"
@@ -19,7 +19,7 @@ namespace {
 
 ai::Log parse(const std::string& csv, int joints = 2) {
   std::istringstream in(csv);
-  return ai::logFromTable(ad::parseCsv(in, "log.csv"), joints);
+  return ai::logFromTable(armopt::core::parseCsv(in, "log.csv"), joints);
 }
 
 // Expects `f` to throw std::invalid_argument whose message contains every one of `parts`.
@@ -99,7 +99,7 @@ TEST(Log, FileRoundTrip) {
   EXPECT_EQ(back.t, log.t);
   EXPECT_EQ(back.source, path);
   std::filesystem::remove(path);
-  EXPECT_THROW(ai::readLog(path + ".missing", 2), std::runtime_error);
+  EXPECT_THROW(ai::readLog(path + ".missing", 2), std::invalid_argument);
 }
 
 TEST(FitSpec, ParsesTheCommandLineNames) {

@@ -28,8 +28,8 @@ class DoubleIntegrator : public ContinuousDynamics {
   void hessian(const ConstVectorRef&, const ConstVectorRef&, const ConstVectorRef&, MatrixRef H) const override {
     H.setZero();
   }
-  bool hessian_is_exact() const override { return true; }
-  BoolMatrix jacobian_pattern() const override {
+  bool hessianIsExact() const override { return true; }
+  BoolMatrix jacobianPattern() const override {
     BoolMatrix p(2, 3);
     p << false, true, false, false, false, true;
     return p;
@@ -77,7 +77,7 @@ class CartPole : public ContinuousDynamics {
     B(3, 0) = -c / (l * D);
   }
 
-  BoolMatrix jacobian_pattern() const override {
+  BoolMatrix jacobianPattern() const override {
     BoolMatrix p = BoolMatrix::Constant(4, 5, false);
     p(0, 2) = p(1, 3) = true;
     p(2, 1) = p(2, 3) = p(2, 4) = true;
@@ -114,7 +114,7 @@ class Toy : public ContinuousDynamics {
     H2(2, 2) = 0.4 * x(1);
     H = lambda(0) * H1 + lambda(1) * H2;
   }
-  bool hessian_is_exact() const override { return exact_; }
+  bool hessianIsExact() const override { return exact_; }
 
  private:
   bool exact_;

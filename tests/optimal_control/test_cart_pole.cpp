@@ -31,7 +31,7 @@ oc::Problem swing_up() {
 oc::Result solve(const oc::Transcription& tr) {
   oc::IpoptOptions o;
   o.tol = 1e-10;
-  oc::Result r = oc::solve_ipopt(tr, tr.initial_guess(), o);
+  oc::Result r = oc::solveIpopt(tr, tr.initialGuess(), o);
   std::printf("cart-pole %s N=%d: J = %.12f (CasADi reference: see the test), status %s, %d iterations, %.3f s, max defect %.2e, %d variables, %d constraints\n",
               tr.name().c_str(), tr.intervals(), r.cost, r.status.c_str(), r.iterations, r.solve_seconds,
               r.max_defect, r.variables, r.constraints);
@@ -68,8 +68,8 @@ TEST(CartPole, LimitedMemoryHessianReachesTheSameOptimum) {
   const oc::HermiteSimpsonCollocation tr(cp, swing_up(), 50);
   oc::IpoptOptions o;
   o.tol = 1e-10;
-  o.hessian = "limited-memory";
-  const oc::Result r = oc::solve_ipopt(tr, tr.initial_guess(), o);
+  o.hessian = oc::HessianMode::LimitedMemory;
+  const oc::Result r = oc::solveIpopt(tr, tr.initialGuess(), o);
   std::printf("cart-pole hermite-simpson N=50, limited-memory: J = %.12f, %s, %d iterations, %.3f s\n", r.cost,
               r.status.c_str(), r.iterations, r.solve_seconds);
   ASSERT_TRUE(r.success) << r.status;

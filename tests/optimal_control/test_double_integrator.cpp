@@ -30,7 +30,7 @@ oc::Problem with_control_bound(oc::Problem p, double umax) {
 }
 
 oc::Result ipopt(const oc::Transcription& tr, oc::IpoptOptions o = {}) {
-  return oc::solve_ipopt(tr, tr.initial_guess(), o);
+  return oc::solveIpopt(tr, tr.initialGuess(), o);
 }
 
 const oc::testing::DoubleIntegrator di;
@@ -82,7 +82,7 @@ TEST(DoubleIntegrator, NonUniformMeshHermiteSimpsonIsExact) {
 TEST(DoubleIntegrator, LimitedMemoryHessianConverges) {
   const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), 10);
   oc::IpoptOptions o;
-  o.hessian = "limited-memory";
+  o.hessian = oc::HessianMode::LimitedMemory;
   const oc::Result r = ipopt(tr, o);
   ASSERT_TRUE(r.success) << r.status;
   EXPECT_EQ(r.hessian, "limited-memory");
@@ -167,7 +167,7 @@ TEST(DoubleIntegrator, NloptSlsqpAgreesWithIpopt) {
   for (const oc::Transcription* tr : {static_cast<const oc::Transcription*>(&trap),
                                       static_cast<const oc::Transcription*>(&hs)}) {
     const oc::Result a = ipopt(*tr);
-    const oc::Result b = oc::solve_nlopt(*tr, tr->initial_guess());
+    const oc::Result b = oc::solveNlopt(*tr, tr->initialGuess());
     std::printf("%s N=10, |u| <= 5: ipopt J = %.12f (%d iterations), %s J = %.12f (%s, %d evaluations)\n",
                 tr->name().c_str(), a.cost, a.iterations, b.solver.c_str(), b.cost, b.status.c_str(), b.iterations);
     ASSERT_TRUE(a.success) << a.status;
@@ -182,7 +182,7 @@ TEST(DoubleIntegrator, NloptAuglagAgreesWithIpopt) {
   const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), 5);
   oc::NloptOptions o;
   o.algorithm = "AUGLAG";
-  const oc::Result b = oc::solve_nlopt(tr, tr.initial_guess(), o);
+  const oc::Result b = oc::solveNlopt(tr, tr.initialGuess(), o);
   std::printf("%s N=5: J = %.12f (%s, %d evaluations, %.3f s)\n", b.solver.c_str(), b.cost, b.status.c_str(),
               b.iterations, b.solve_seconds);
   ASSERT_TRUE(b.success) << b.status << " " << b.detail;

@@ -6,7 +6,9 @@
 #include <random>
 #include <set>
 #include <stdexcept>
+#include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -42,10 +44,10 @@ const oc::Mesh kMesh({1.0, 2.0, 1.5});
 VectorXd random_z(const oc::Transcription& tr, unsigned seed) {
   std::mt19937 gen(seed);
   std::uniform_real_distribution<double> U(-1.0, 1.0);
-  VectorXd z(tr.num_variables());
+  VectorXd z(tr.numVariables());
   for (Eigen::Index i = 0; i < z.size(); ++i) z(i) = U(gen);
-  if (tr.free_time()) z(tr.time_index()) = 1.3;
-  if (tr.has_peak()) z(tr.peak_index()) = 0.7;
+  if (tr.freeTime()) z(tr.timeIndex()) = 1.3;
+  if (tr.hasPeak()) z(tr.peakIndex()) = 0.7;
   return z;
 }
 
@@ -56,9 +58,9 @@ MatrixXd dense(int rows, int cols, const std::vector<int>& r, const std::vector<
 }
 
 MatrixXd dense_jacobian(const oc::Transcription& tr, const VectorXd& z) {
-  VectorXd v(static_cast<Eigen::Index>(tr.jacobian_rows().size()));
-  tr.jacobian_values(z, v);
-  return dense(tr.num_constraints(), tr.num_variables(), tr.jacobian_rows(), tr.jacobian_cols(), v);
+  VectorXd v(static_cast<Eigen::Index>(tr.jacobianRows().size()));
+  tr.jacobianValues(z, v);
+  return dense(tr.numConstraints(), tr.numVariables(), tr.jacobianRows(), tr.jacobianCols(), v);
 }
 
 // Central differences of a vector function of z, column by column.
@@ -79,11 +81,11 @@ MatrixXd fd_jacobian(F&& f, const VectorXd& z, Eigen::Index rows, double step = 
 
 void check_nlp_derivatives(const oc::Transcription& tr, unsigned seed) {
   const VectorXd z = random_z(tr, seed);
-  const int n = tr.num_variables(), m = tr.num_constraints();
+  const int n = tr.numVariables(), m = tr.numConstraints();
 
   // Gradient of the cost.
   VectorXd grad(n);
-  tr.cost_gradient(z, grad);
+  tr.costGradient(z, grad);
   const MatrixXd fd_grad = fd_jacobian([&](const VectorXd& zz, VectorXd& out) { out(0) = tr.cost(zz); }, z, 1);
   EXPECT_LT((grad.transpose() - fd_grad).cwiseAbs().maxCoeff(), 1e-8) << tr.name();
 
@@ -92,8 +94,8 @@ void check_nlp_derivatives(const oc::Transcription& tr, unsigned seed) {
   const MatrixXd fd_J = fd_jacobian([&](const VectorXd& zz, VectorXd& out) { tr.constraints(zz, out); }, z, m);
   EXPECT_LT((J - fd_J).cwiseAbs().maxCoeff(), 1e-8) << tr.name();
   std::set<std::pair<int, int>> entries;
-  for (std::size_t e = 0; e < tr.jacobian_rows().size(); ++e)
-    EXPECT_TRUE(entries.insert({tr.jacobian_rows()[e], tr.jacobian_cols()[e]}).second) << "duplicate entry";
+  for (std::size_t e = 0; e < tr.jacobianRows().size(); ++e)
+    EXPECT_TRUE(entries.insert({tr.jacobianRows()[e], tr.jacobianCols()[e]}).second) << "duplicate entry";
   for (int r = 0; r < m; ++r)
     for (int c = 0; c < n; ++c)
       if (std::abs(fd_J(r, c)) > 1e-9) {
@@ -106,19 +108,19 @@ void check_nlp_derivatives(const oc::Transcription& tr, unsigned seed) {
   VectorXd lambda(m);
   for (int i = 0; i < m; ++i) lambda(i) = N01(gen);
   const double obj_factor = 0.7;
-  VectorXd hv(static_cast<Eigen::Index>(tr.hessian_rows().size()));
-  tr.hessian_values(z, obj_factor, lambda, hv);
+  VectorXd hv(static_cast<Eigen::Index>(tr.hessianRows().size()));
+  tr.hessianValues(z, obj_factor, lambda, hv);
   std::set<std::pair<int, int>> hes;
-  for (std::size_t e = 0; e < tr.hessian_rows().size(); ++e) {
-    EXPECT_GE(tr.hessian_rows()[e], tr.hessian_cols()[e]) << "not in the lower triangle";
-    EXPECT_TRUE(hes.insert({tr.hessian_rows()[e], tr.hessian_cols()[e]}).second) << "duplicate entry";
+  for (std::size_t e = 0; e < tr.hessianRows().size(); ++e) {
+    EXPECT_GE(tr.hessianRows()[e], tr.hessianCols()[e]) << "not in the lower triangle";
+    EXPECT_TRUE(hes.insert({tr.hessianRows()[e], tr.hessianCols()[e]}).second) << "duplicate entry";
   }
-  MatrixXd H = dense(n, n, tr.hessian_rows(), tr.hessian_cols(), hv);
+  MatrixXd H = dense(n, n, tr.hessianRows(), tr.hessianCols(), hv);
   H.triangularView<Eigen::StrictlyUpper>() = H.transpose().triangularView<Eigen::StrictlyUpper>();
   const MatrixXd fd_H = fd_jacobian(
       [&](const VectorXd& zz, VectorXd& out) {
         VectorXd g(n);
-        tr.cost_gradient(zz, g);
+        tr.costGradient(zz, g);
         out = obj_factor * g + dense_jacobian(tr, zz).transpose() * lambda;
       },
       z, n);
@@ -153,7 +155,7 @@ TEST(Transcription, DerivativesWithFixedTimeAndDefaultSecondDerivatives) {
   p.duration = 1.7;
   p.cost = {1.0, 0.0, 0.0};
   const oc::HermiteSimpsonCollocation hs(toy, p, 4);
-  EXPECT_FALSE(hs.hessian_is_exact());
+  EXPECT_FALSE(hs.hessianIsExact());
   check_nlp_derivatives(hs, 3);
   const oc::testing::CartPole cp;
   oc::Problem q;
@@ -171,8 +173,8 @@ TEST(Transcription, DefaultSecondDerivativesApproximateExactOnes) {
   exact.hessian(x, u, lambda, He);
   approx.hessian(x, u, lambda, Ha);
   EXPECT_LT((He - Ha).cwiseAbs().maxCoeff(), 1e-8);
-  EXPECT_TRUE(exact.hessian_is_exact());
-  EXPECT_FALSE(approx.hessian_is_exact());
+  EXPECT_TRUE(exact.hessianIsExact());
+  EXPECT_FALSE(approx.hessianIsExact());
 }
 
 TEST(Transcription, CartPoleJacobianMatchesFiniteDifferences) {
@@ -194,37 +196,37 @@ TEST(Transcription, LayoutAndSizes) {
   const oc::testing::ToyPath path;
   const oc::TrapezoidalCollocation trap(toy, everything(), kMesh, &path);
   EXPECT_EQ(trap.nodes(), 4);
-  EXPECT_EQ(trap.num_variables(), 4 * 3 + 2);          // nodes (x, u), T, s
-  EXPECT_EQ(trap.num_constraints(), 3 * 2 + 4 * 2 + 4 * 2);  // defects, path, peak
+  EXPECT_EQ(trap.numVariables(), 4 * 3 + 2);          // nodes (x, u), T, s
+  EXPECT_EQ(trap.numConstraints(), 3 * 2 + 4 * 2 + 4 * 2);  // defects, path, peak
   EXPECT_EQ(trap.order(), 2);
   const oc::HermiteSimpsonCollocation hs(toy, everything(), kMesh);
   EXPECT_EQ(hs.nodes(), 7);
-  EXPECT_EQ(hs.num_variables(), 7 * 3 + 2);
-  EXPECT_EQ(hs.num_constraints(), 3 * 2 * 2 + 7 * 2);
+  EXPECT_EQ(hs.numVariables(), 7 * 3 + 2);
+  EXPECT_EQ(hs.numConstraints(), 3 * 2 * 2 + 7 * 2);
   EXPECT_EQ(hs.order(), 4);
-  EXPECT_EQ(hs.time_index(), 21);
-  EXPECT_EQ(hs.peak_index(), 22);
+  EXPECT_EQ(hs.timeIndex(), 21);
+  EXPECT_EQ(hs.peakIndex(), 22);
 
   // Bounds: x(0) fixed, x(T) fixed where given, T and s bounded.
-  VectorXd lo(hs.num_variables()), hi(hs.num_variables());
-  hs.variable_bounds(lo, hi);
+  VectorXd lo(hs.numVariables()), hi(hs.numVariables());
+  hs.variableBounds(lo, hi);
   EXPECT_EQ(lo.segment(0, 2), everything().initial_state);
   EXPECT_EQ(hi.segment(0, 2), everything().initial_state);
-  EXPECT_EQ(lo(hs.state_index(6)), 1.0);
-  EXPECT_EQ(hi(hs.state_index(6)), 1.0);
-  EXPECT_EQ(lo(hs.state_index(6) + 1), -5.0);
-  EXPECT_EQ(lo(hs.control_index(3)), -3.0);
-  EXPECT_EQ(lo(hs.time_index()), 0.5);
-  EXPECT_EQ(hi(hs.time_index()), 3.0);
-  EXPECT_EQ(lo(hs.peak_index()), 0.0);
+  EXPECT_EQ(lo(hs.stateIndex(6)), 1.0);
+  EXPECT_EQ(hi(hs.stateIndex(6)), 1.0);
+  EXPECT_EQ(lo(hs.stateIndex(6) + 1), -5.0);
+  EXPECT_EQ(lo(hs.controlIndex(3)), -3.0);
+  EXPECT_EQ(lo(hs.timeIndex()), 0.5);
+  EXPECT_EQ(hi(hs.timeIndex()), 3.0);
+  EXPECT_EQ(lo(hs.peakIndex()), 0.0);
 
   // Node times on the non-uniform mesh: fractions 1/4.5, 2/4.5, 1.5/4.5 of T = 1.5 (the guess).
-  const VectorXd t = hs.node_times(hs.initial_guess());
+  const VectorXd t = hs.nodeTimes(hs.initialGuess());
   ASSERT_EQ(t.size(), 7);
   EXPECT_NEAR(t(2), 1.5 / 4.5, 1e-15);
   EXPECT_NEAR(t(3), 1.5 * 2.0 / 4.5, 1e-15);
   EXPECT_NEAR(t(6), 1.5, 1e-15);
-  const oc::Trajectory traj = hs.trajectory(hs.initial_guess());
+  const oc::Trajectory traj = hs.trajectory(hs.initialGuess());
   EXPECT_EQ(traj.node, (std::vector<int>{0, 1, 0, 1, 0, 1, 0}));
 }
 
@@ -235,11 +237,11 @@ TEST(Transcription, LinearGuessAndGivenTrajectory) {
   p.final_state = Eigen::Vector2d(2.0, kNaN);  // free final velocity takes the initial value
   p.duration = 2.0;
   const oc::HermiteSimpsonCollocation hs(di, p, 2);
-  const VectorXd z = hs.initial_guess();
+  const VectorXd z = hs.initialGuess();
   for (int j = 0; j < hs.nodes(); ++j) {
-    EXPECT_DOUBLE_EQ(z(hs.state_index(j)), 0.5 * j);
-    EXPECT_DOUBLE_EQ(z(hs.state_index(j) + 1), 0.5);
-    EXPECT_EQ(z(hs.control_index(j)), 0.0);
+    EXPECT_DOUBLE_EQ(z(hs.stateIndex(j)), 0.5 * j);
+    EXPECT_DOUBLE_EQ(z(hs.stateIndex(j) + 1), 0.5);
+    EXPECT_EQ(z(hs.controlIndex(j)), 0.0);
   }
   oc::Trajectory g;
   g.t = Eigen::Vector2d(0.0, 2.0);
@@ -247,9 +249,9 @@ TEST(Transcription, LinearGuessAndGivenTrajectory) {
   g.x(1, 1) = 4.0;
   g.u = MatrixXd::Constant(1, 2, 1.0);
   g.u(0, 1) = 3.0;
-  const VectorXd zg = hs.initial_guess(g);
-  EXPECT_DOUBLE_EQ(zg(hs.state_index(1) + 1), 1.0);  // t = 0.5
-  EXPECT_DOUBLE_EQ(zg(hs.control_index(3)), 2.5);    // t = 1.5
+  const VectorXd zg = hs.initialGuess(g);
+  EXPECT_DOUBLE_EQ(zg(hs.stateIndex(1) + 1), 1.0);  // t = 0.5
+  EXPECT_DOUBLE_EQ(zg(hs.controlIndex(3)), 2.5);    // t = 1.5
   EXPECT_EQ(zg.segment(0, 2), p.initial_state);      // fixed values win
 }
 
@@ -259,16 +261,16 @@ TEST(Transcription, ControlInterpolants) {
   p.initial_state = Eigen::Vector2d(0.0, 0.0);
   const oc::HermiteSimpsonCollocation hs(di, p, 2);
   const oc::TrapezoidalCollocation trap(di, p, 2);
-  VectorXd z = VectorXd::Zero(hs.num_variables());
-  for (int j = 0; j < hs.nodes(); ++j) z(hs.control_index(j)) = std::pow(0.25 * j, 2);  // u = t^2
+  VectorXd z = VectorXd::Zero(hs.numVariables());
+  for (int j = 0; j < hs.nodes(); ++j) z(hs.controlIndex(j)) = std::pow(0.25 * j, 2);  // u = t^2
   VectorXd u(1);
   for (double s : {0.0, 0.3, 0.5, 0.9, 1.0}) {
     hs.control(z, 1, s, u);
     EXPECT_NEAR(u(0), std::pow(0.5 + 0.5 * s, 2), 1e-15);
   }
-  VectorXd zt = VectorXd::Zero(trap.num_variables());
-  zt(trap.control_index(1)) = 2.0;
-  zt(trap.control_index(2)) = 4.0;
+  VectorXd zt = VectorXd::Zero(trap.numVariables());
+  zt(trap.controlIndex(1)) = 2.0;
+  zt(trap.controlIndex(2)) = 4.0;
   trap.control(zt, 1, 0.25, u);
   EXPECT_DOUBLE_EQ(u(0), 2.5);
 }
@@ -298,8 +300,8 @@ TEST(Transcription, PathConstraintActsLikeTheSameStateBound) {
   const oc::HermiteSimpsonCollocation with_path(di, p, 10, &velocity);
   p.x_upper = Eigen::Vector2d(10.0, 1.2);
   const oc::HermiteSimpsonCollocation with_bound(di, p, 10);
-  const oc::Result a = oc::solve_ipopt(with_path, with_path.initial_guess());
-  const oc::Result b = oc::solve_ipopt(with_bound, with_bound.initial_guess());
+  const oc::Result a = oc::solveIpopt(with_path, with_path.initialGuess());
+  const oc::Result b = oc::solveIpopt(with_bound, with_bound.initialGuess());
   ASSERT_TRUE(a.success && b.success) << a.status << " " << b.status;
   EXPECT_GT(a.cost, 12.5);  // the limit costs effort
   EXPECT_NEAR(a.cost, b.cost, 1e-7);
@@ -329,9 +331,26 @@ TEST(Transcription, RefusesBadInput) {
   q = p;
   q.free_time = oc::FreeTime{2.0, 1.0};
   EXPECT_THROW(oc::TrapezoidalCollocation(di, q, 3), std::invalid_argument);
+  q.free_time = oc::FreeTime{0.0, 1.0};  // h -> 0 would make the defect scaling 1/h blow up
+  EXPECT_THROW(oc::TrapezoidalCollocation(di, q, 3), std::invalid_argument);
   const oc::TrapezoidalCollocation tr(di, p, 3);
-  EXPECT_THROW(oc::solve_ipopt(tr, VectorXd::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(oc::solveIpopt(tr, VectorXd::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(oc::hessianModeFromName("bfgs"), std::invalid_argument);
+  EXPECT_THROW(oc::Transcription::methodFromName("euler"), std::invalid_argument);
+  EXPECT_EQ(oc::Transcription::methodFromName(tr.name()), oc::Transcription::Method::Trapezoidal);
+  // Options given as text take the type Ipopt registered: numbers written like integers work,
+  // an unknown key or a value outside an option's range is refused before the solve.
   oc::IpoptOptions o;
-  o.hessian = "bfgs";
-  EXPECT_THROW(oc::solve_ipopt(tr, tr.initial_guess(), o), std::invalid_argument);
+  o.text_options = {{"max_cpu_time", "60"}, {"mu_init", "1"}, {"print_frequency_iter", "1"}, {"mu_strategy", "adaptive"}};
+  EXPECT_TRUE(oc::solveIpopt(tr, tr.initialGuess(), o).success);
+  for (const auto& [k, v] : std::vector<std::pair<std::string, std::string>>{
+           {"bogus", "1"}, {"mu_init", "abc"}, {"mu_init", "-1"}, {"max_iter", "2.5"}, {"mu_strategy", "fast"}}) {
+    o.text_options = {{k, v}};
+    try {
+      oc::solveIpopt(tr, tr.initialGuess(), o);
+      ADD_FAILURE() << k << "=" << v << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(k), std::string::npos) << e.what();
+    }
+  }
 }

@@ -1,4 +1,4 @@
-// solve_ipopt's primal-dual warm start: from an optimum and its multipliers Ipopt stays there
+// solveIpopt's primal-dual warm start: from an optimum and its multipliers Ipopt stays there
 // in a few iterations (the cart-pole swing-up, whose control bound is active: the bound
 // multipliers matter); multipliers of another NLP are refused; the callback time is measured.
 
@@ -38,12 +38,12 @@ oc::Duals duals_of(const oc::Result& r) { return {r.lambda, r.z_lower, r.z_upper
 TEST(WarmStart, PrimalDualFromTheOptimumStaysThere) {
   oc::testing::CartPole cp;
   const oc::HermiteSimpsonCollocation tr(cp, cart_pole(12.0), 40);
-  const oc::Result cold = oc::solve_ipopt(tr, tr.initial_guess());
+  const oc::Result cold = oc::solveIpopt(tr, tr.initialGuess());
   ASSERT_TRUE(cold.success) << cold.status;
   ASSERT_GT(cold.z_upper.maxCoeff() + cold.z_lower.maxCoeff(), 1e-3) << "the control bound should be active";
   EXPECT_TRUE(std::isfinite(cold.barrier));
   EXPECT_GT(cold.barrier, 0.0);
-  const oc::Result warm = oc::solve_ipopt(tr, cold.z, duals_of(cold));
+  const oc::Result warm = oc::solveIpopt(tr, cold.z, duals_of(cold));
   std::printf("cart-pole HS N=40 |u|<=12: cold %d iterations J = %.12f; primal-dual warm %d iterations J = %.12f\n",
               cold.iterations, cold.cost, warm.iterations, warm.cost);
   ASSERT_TRUE(warm.success) << warm.status;
@@ -53,7 +53,7 @@ TEST(WarmStart, PrimalDualFromTheOptimumStaysThere) {
 
   // Without the multipliers Ipopt's cold defaults first push the point off its active bounds
   // and restart the barrier at 0.1: many more iterations, though to the same optimum.
-  const oc::Result primal = oc::solve_ipopt(tr, cold.z);
+  const oc::Result primal = oc::solveIpopt(tr, cold.z);
   ASSERT_TRUE(primal.success);
   EXPECT_NEAR(primal.cost, cold.cost, 1e-7 * cold.cost);
   EXPECT_GT(primal.iterations, warm.iterations);
@@ -62,11 +62,11 @@ TEST(WarmStart, PrimalDualFromTheOptimumStaysThere) {
 TEST(WarmStart, UnknownBarrierUsesTheWarmStartDefault) {
   oc::testing::CartPole cp;
   const oc::TrapezoidalCollocation tr(cp, cart_pole(12.0), 30);
-  const oc::Result cold = oc::solve_ipopt(tr, tr.initial_guess());
+  const oc::Result cold = oc::solveIpopt(tr, tr.initialGuess());
   ASSERT_TRUE(cold.success);
   oc::Duals d = duals_of(cold);
   d.barrier = std::numeric_limits<double>::quiet_NaN();  // e.g. multipliers from another tool
-  const oc::Result warm = oc::solve_ipopt(tr, cold.z, d);
+  const oc::Result warm = oc::solveIpopt(tr, cold.z, d);
   ASSERT_TRUE(warm.success);
   EXPECT_LE(warm.iterations, 5);
   EXPECT_NEAR(warm.cost, cold.cost, 1e-9 * cold.cost);
@@ -76,17 +76,17 @@ TEST(WarmStart, MultipliersOfAnotherNlpAreRefused) {
   oc::testing::CartPole cp;
   const oc::HermiteSimpsonCollocation a(cp, cart_pole(12.0), 10);
   const oc::HermiteSimpsonCollocation b(cp, cart_pole(12.0), 11);
-  const oc::Result r = oc::solve_ipopt(a, a.initial_guess());
-  EXPECT_THROW(oc::solve_ipopt(b, b.initial_guess(), duals_of(r)), std::invalid_argument);
+  const oc::Result r = oc::solveIpopt(a, a.initialGuess());
+  EXPECT_THROW(oc::solveIpopt(b, b.initialGuess(), duals_of(r)), std::invalid_argument);
   oc::Duals negative = duals_of(r);
   negative.z_lower(3) = -1.0;
-  EXPECT_THROW(oc::solve_ipopt(a, r.z, negative), std::invalid_argument);
+  EXPECT_THROW(oc::solveIpopt(a, r.z, negative), std::invalid_argument);
 }
 
 TEST(WarmStart, CallbackTimeIsPartOfTheSolveTime) {
   oc::testing::CartPole cp;
   const oc::HermiteSimpsonCollocation tr(cp, cart_pole(20.0), 50);
-  const oc::Result r = oc::solve_ipopt(tr, tr.initial_guess());
+  const oc::Result r = oc::solveIpopt(tr, tr.initialGuess());
   ASSERT_TRUE(r.success);
   EXPECT_GT(r.function_seconds, 0.0);
   EXPECT_GT(r.solver_seconds, 0.0);

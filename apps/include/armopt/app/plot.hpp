@@ -9,6 +9,7 @@
 
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/model.hpp"
+#include "armopt/optimal_control/problem.hpp"
 
 #include <Eigen/Core>
 
@@ -17,29 +18,6 @@
 
 namespace armopt::app {
 
-// A trajectory as drawn: every row of the CSV (knots and Hermite-Simpson midpoints) in time order.
-struct PlotData {
-  std::string source;         // file name, for titles and messages
-  Eigen::VectorXd t;          // rows
-  Eigen::MatrixXd q, qd, u;   // rows x joints
-  std::vector<int> node;      // per row: 0 knot, 1 midpoint (all 0 without a `node` column)
-  int joints() const { return static_cast<int>(q.cols()); }
-  int rows() const { return static_cast<int>(t.size()); }
-};
-
-// Reads t, q1..qn, qd1..qdn, u1..un and the optional node column by name with the shared CSV
-// reader (dynamics::readCsv). Throws std::invalid_argument naming the file and the column or line
-// for a missing column, times that do not increase, a node that is neither 0 nor 1, fewer than two
-// rows, or a column q<n+1> (the trajectory belongs to a bigger model than `joints`).
-PlotData readPlotData(const std::string& path, int joints);
-
-// q at time t (clamped to the table's span): cubic Hermite interpolation between consecutive rows,
-// with qd as the slope. On a Hermite-Simpson trajectory this is exactly the transcription's cubic
-// state on each half interval (the midpoint's q and qd lie on that cubic by the collocation
-// conditions); on a trapezoidal one it is a smooth curve through every row.
-Eigen::VectorXd interpolateQ(const PlotData& data, double t);
-
-// The arm at one pose, in the world frame, from armopt::dynamics::forwardKinematics.
 struct ArmPose {
   std::vector<Eigen::Vector3d> skeleton;          // joint 1, ..., joint n, tip of link n
   std::vector<Eigen::Matrix<double, 3, 8>> boxes;  // corners of each link's prism, corner k at
@@ -76,7 +54,8 @@ std::string findGnuplot(const std::string& hint = "");
 
 // Writes out_dir/trajectory.png, out_dir/arm.gif and out_dir/filmstrip.png. out_dir is created
 // when missing (its parent must exist), and only once gnuplot has made all three pictures.
-PlotResult plotTrajectory(const dynamics::Model& model, const PlotData& data, const std::string& out_dir,
+PlotResult plotTrajectory(const dynamics::Model& model, const optimal_control::Trajectory& trajectory,
+                          const std::string& source, const std::string& out_dir,
                           const PlotOptions& options = {});
 
 }  // namespace armopt::app

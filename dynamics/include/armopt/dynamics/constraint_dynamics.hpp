@@ -1,6 +1,6 @@
 // Forward dynamics with the joint reaction loads as unknowns: the seed's constraint formulation.
 //
-// Source: the seed document (../shared/seed, "Homework 6 Solution"), parts (a)-(d): for every link
+// Source: the seed document ("Homework 6 Solution", the worked solution armopt starts from; see docs/derivation.md), parts (a)-(d): for every link
 // Newton's equation in frame 0 (divided by m_i, as the seed does) and Euler's equation in frame i,
 //   m_i vdot_i = R_(i-1)^0 f_i - R_i^0 f_(i+1) - m_i g z0,
 //   J_i wdot_i + w_i x J_i w_i = R_i^(i-1)^T tau_i - tau_(i+1) + p_i^i x R_i^(i-1)^T f_i - p_(i+1)^i x f_(i+1),
@@ -10,8 +10,9 @@
 // The unknowns gamma = [qdd_1, f_1, r_1, ..., qdd_n, f_n, r_n] (6n) solve F gamma = h.
 //
 // constraintDynamics solves that system by block elimination from the tip: link i's six rows
-// involve only qdd, y_i = (f_i, r_i) and y_(i+1); a Householder QR of link i's 6x5 block in y_i
-// expresses y_i in terms of qdd and leaves one row in qdd alone. The n rows so left are solved by
+// involve only qdd, y_i = (f_i, r_i) and y_(i+1); link i's 6x5 block in y_i has orthogonal pivots
+// (R_(i-1)^0 for the force, R and the orthonormal basis [S | axis] for the torque), so an explicit
+// elimination with them expresses y_i in terms of qdd and leaves one row in qdd alone. The n rows so left are solved by
 // LU, then every y_i follows. It is the same linear system as assembleConstraintSystem's dense F
 // (the tests check the two solutions agree), solved in O(n^3) small blocks instead of (6n)^3.
 //

@@ -130,11 +130,11 @@ const typename DataTpl<S>::VecX& constraintDynamics(const Model& model, DataTpl<
     data.z[i].template head<3>() = -m * (Rp0t * g.template head<3>());
     data.Z[i].template bottomRows<2>().noalias() = StR * data.work6.template topRows<3>();
     data.z[i].template tail<2>() = -(StR * eta);
-    data.M.row(i).noalias() = l.axis.transpose() * data.work6.template topRows<3>();
-    data.rhs[i] = l.axis.dot(eta);
+    data.reduced_system.row(i).noalias() = l.axis.transpose() * data.work6.template topRows<3>();
+    data.reduced_rhs[i] = l.axis.dot(eta);
   }
-  data.lu.compute(data.M);
-  data.qdd = data.lu.solve(data.rhs);
+  data.lu.compute(data.reduced_system);
+  data.qdd = data.lu.solve(data.reduced_rhs);
   for (int i = 0; i < n; ++i) {
     const typename DataTpl<S>::Vec5 y = data.z[i] + data.Z[i] * data.qdd;
     data.f[i] = y.template head<3>();

@@ -64,8 +64,8 @@ struct DataTpl {
   std::vector<Mat5X> Z;     // joint-i loads y_i = z_i + Z_i qdd during the elimination
   std::vector<Vec5> z;
   Mat6X work6;              // scratch for Q^T G
-  MatX M;                   // the reduced n x n system left after eliminating every load
-  VecX rhs;
+  MatX reduced_system;      // the n rows in qdd alone left after eliminating every load (not M(q))
+  VecX reduced_rhs;
   Eigen::PartialPivLU<MatX> lu;
 
   // ---- outputs ----

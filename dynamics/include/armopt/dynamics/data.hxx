@@ -31,8 +31,8 @@ DataTpl<S>::DataTpl(const Model& model) : n(model.nq()) {
   Z.assign(sz, Mat5X::Zero(5, n));
   z.assign(sz, Vec5::Zero());
   work6 = Mat6X::Zero(6, n);
-  M = MatX::Zero(n, n);
-  rhs = VecX::Zero(n);
+  reduced_system = MatX::Zero(n, n);
+  reduced_rhs = VecX::Zero(n);
   lu = Eigen::PartialPivLU<MatX>(n);
   qdd = VecX::Zero(n);
   tau = VecX::Zero(n);

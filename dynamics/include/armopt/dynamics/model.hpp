@@ -1,6 +1,6 @@
 // The arm model: an immutable description of a serial chain of revolute joints and prism links.
 //
-// Conventions (design.md, as in the seed document's homework solution):
+// Conventions (docs/formats.md, as in the seed document's homework solution):
 // - frame i is attached to link i at its centre of mass; frame 0 is the world, gravity along -z0;
 // - link i is a rectangular prism of uniform density: m = density * dx * dy * dz,
 //   J = m/12 diag(dy^2 + dz^2, dx^2 + dz^2, dx^2 + dy^2) in frame i;
@@ -71,11 +71,11 @@ nlohmann::json modelToJson(const Model& model);
 // Writes the model (axes normalized) to a temporary file, then renames it over `path`.
 void saveModel(const Model& model, const std::string& path);
 
-// The default arm of the seed and design.md (axes z, x, x).
+// The default arm of the seed (axes z, x, x).
 Model defaultArm();
 
 // Reaction-torque basis S of a joint: two orthonormal columns perpendicular to the axis, as
-// design.md fixes them: +-z -> [e_x e_y], +-x -> [e_y e_z], +-y -> [e_z e_x]; any other axis:
+// docs/formats.md fixes them: +-z -> [e_x e_y], +-x -> [e_y e_z], +-y -> [e_z e_x]; any other axis:
 // e1 = unit(axis x c) with c the coordinate axis least aligned with it, e2 = axis x e1.
 Eigen::Matrix<double, 3, 2> reactionBasis(const Eigen::Vector3d& unit_axis);
 

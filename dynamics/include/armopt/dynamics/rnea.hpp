@@ -6,7 +6,7 @@
 //
 // inverseDynamics returns data.tau: the motor torques u that produce qdd at (q, qd), friction
 // included (u = M qdd + b + k qd). It also leaves in data.force the spatial force each joint
-// transmits, from which jointReactions derives the reaction loads f_i, r_i of design.md: an
+// transmits, from which jointReactions derives the reaction loads f_i, r_i of docs/formats.md: an
 // independent route to the loads that the constraint formulation solves for.
 #pragma once
 
@@ -26,7 +26,8 @@ const typename DataTpl<S>::VecX& inverseDynamics(const Model& model, DataTpl<S>&
 template <class S>
 void jointReactions(const Model& model, DataTpl<S>& data);
 
-// Joint-space inertia matrix M(q) by n calls of RNEA-style recursion (composite rigid body).
+// Joint-space inertia matrix M(q) by the composite rigid body algorithm (one backward pass of
+// composite inertias, one forward projection per column).
 // Source: Featherstone (2008), Table 6.2 (CRBA). Writes the n x n matrix into `M`.
 template <class S, class VecQ>
 void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,

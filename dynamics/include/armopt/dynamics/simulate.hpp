@@ -1,9 +1,9 @@
 // The arm simulator: integrates x = (q, qd), xdot = (qd, aba(q, qd, u)) under a given input and
-// records it at a fixed rate, as an experiment would (design.md, `armopt simulate`).
+// records it at a fixed rate, as an experiment would (docs/formats.md, `armopt simulate`).
 #pragma once
 
-#include "armopt/dynamics/integrators.hpp"
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/integrators.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
 
 #include <Eigen/Core>
@@ -38,7 +38,7 @@ class Input {
   // The same from a table with columns t and u1..u<joints> found by name (others are ignored; a
   // column u<joints+1> is refused: the table was made for a bigger arm). Errors name the table
   // (its file) and, for times that do not increase, the line.
-  static Input zeroOrderHold(const Table& table, int joints);
+  static Input zeroOrderHold(const core::Table& table, int joints);
 
   static Input callback(Callback f);
 
@@ -66,7 +66,7 @@ struct SimulateOptions {
   // output without shortening steps. RungeKutta4: fixed steps of at most rk4_step (for comparison
   // and for reproducing fixed-step results).
   IntegratorKind integrator = IntegratorKind::Dopri5;
-  // Relative tolerance per step. 1e-10 (design.md's default for `armopt simulate`): the simulated
+  // Relative tolerance per step. 1e-10 (docs/formats.md's default for `armopt simulate`): the simulated
   // log stands in for a measurement and is used to judge identification and optimal trajectories
   // (local_error needs rtol <= 1e-10), so integration error must sit orders of magnitude below any
   // realistic sensor noise (~1e-4 rad) and below the optimizers' tolerances (~1e-8), while staying
@@ -90,7 +90,7 @@ struct SimulateOptions {
   // integration (the simulated motion itself is noise-free; recorded u is the true u). 0 = none.
   double sigma_q = 0.0;
   double sigma_qd = 0.0;
-  // Seed of the std::mt19937_64 that draws the noise (design.md: seed 0 by default).
+  // Seed of the std::mt19937_64 that draws the noise (docs/formats.md: seed 0 by default).
   std::uint64_t seed = 0;
 };
 
@@ -100,14 +100,14 @@ struct SimulationLog {
   Eigen::MatrixXd q;   // samples x n (rad)
   Eigen::MatrixXd qd;  // samples x n (rad/s)
   Eigen::MatrixXd u;   // samples x n (N m): the input in force at each sample time
-  IntegratorStats stats;  // of the integration
+  core::IntegratorStats stats;  // of the integration
 
   int samples() const { return static_cast<int>(t.size()); }
   int joints() const { return static_cast<int>(q.cols()); }
   // Columns t, q1..qn, qd1..qdn, u1..un.
   std::vector<std::string> columnNames() const;
   Eigen::MatrixXd matrix() const;  // the values in that column order
-  Table toTable() const;
+  core::Table toTable() const;
 };
 
 // Sample times of a run of `duration` at `rate_hz`: t_k = k / rate_hz for k = 0 .. count - 1 with

@@ -1,5 +1,5 @@
 // Excitation design: a torque input for the next experiment that minimises the predicted
-// uncertainty of the parameters to be identified (issue 4; design.md, `armopt excite`).
+// uncertainty of the parameters to be identified (issue 4; docs/formats.md, `armopt excite`).
 //
 // The input is a Fourier series per joint, sampled and held at the log's rate (zero-order hold,
 // as the estimator assumes):

@@ -1,4 +1,4 @@
-// A log for identification: what was recorded on the arm (design.md, "Tables").
+// A log for identification: what was recorded on the arm (docs/formats.md, "Tables").
 //
 // Columns are found by name: t, q1..qn (rad), u1..un (N m) and, optionally, qd1..qdn (rad/s);
 // others are ignored. Torque u at row k acts from t_k until t_(k+1) (zero-order hold); the sample
@@ -6,7 +6,7 @@
 // times that do not increase is refused with the file and line number (readCsv does the parsing).
 #pragma once
 
-#include "armopt/dynamics/io.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/simulate.hpp"
 
 #include <Eigen/Core>
@@ -36,8 +36,8 @@ struct Log {
 // parse errors of readCsv, a missing t/q/u column, some but not all qd columns, a column for a
 // joint the arm does not have (q<n+1>, qd<n+1>, u<n+1>: a log of another arm), fewer than two
 // rows, or times that do not increase strictly.
-Log readLog(const std::string& path, int joints);
-Log logFromTable(const dynamics::Table& table, int joints);
+Log readLog(const std::string& path, int joints, const core::CsvOptions& options = {});
+Log logFromTable(const core::Table& table, int joints);
 
 // A simulated run as a log (with or without its velocity columns).
 Log logFromSimulation(const dynamics::SimulationLog& simulation, bool with_velocities = true);

@@ -37,17 +37,17 @@ class ContinuousDynamics {
   /// The default is an APPROXIMATION: central differences of jacobian() with the step
   /// cbrt(eps) * max(1, |z_i|) per coordinate, then symmetrized; its error is about 1e-10
   /// relative for smooth f (truncation O(step^2) plus round-off O(eps/step)). It allocates a few
-  /// small temporaries. Override it (and hessian_is_exact()) when exact second derivatives are
+  /// small temporaries. Override it (and hessianIsExact()) when exact second derivatives are
   /// at hand.
   virtual void hessian(const ConstVectorRef& x, const ConstVectorRef& u, const ConstVectorRef& lambda,
                        MatrixRef H) const;
 
   /// True when hessian() is overridden with exact second derivatives (reported in the result).
-  virtual bool hessian_is_exact() const { return false; }
+  virtual bool hessianIsExact() const { return false; }
 
   /// Structural non-zeros of [A B] (nx x (nx+nu)); an entry marked false must be zero at every
   /// (x, u). Default: dense. Used for the sparsity pattern of the NLP's Jacobian.
-  virtual BoolMatrix jacobian_pattern() const;
+  virtual BoolMatrix jacobianPattern() const;
 };
 
 /// Path constraint lower <= g(x, u) <= upper (ng rows), imposed at every node of the
@@ -73,7 +73,7 @@ class PathConstraint {
   virtual void hessian(const ConstVectorRef& x, const ConstVectorRef& u, const ConstVectorRef& lambda,
                        MatrixRef H) const;
 
-  virtual bool hessian_is_exact() const { return false; }
+  virtual bool hessianIsExact() const { return false; }
 };
 
 }  // namespace armopt::optimal_control

@@ -4,7 +4,10 @@
 
 #include <limits>
 #include <map>
+#include <string_view>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -13,7 +16,7 @@
 
 namespace armopt::optimal_control {
 
-/// Settings of a primal-dual warm start (solve_ipopt with Duals). The point given is an earlier
+/// Settings of a primal-dual warm start (solveIpopt with Duals). The point given is an earlier
 /// optimum of the same NLP, so nothing must move it: Ipopt's cold defaults (bound_push and
 /// mult_bound_push 1e-3, mu_init 0.1) would first push every active bound 1e-3 inwards and
 /// restart the barrier far from the solution, costing dozens of iterations to come back.
@@ -30,20 +33,45 @@ struct WarmStartOptions {
   double mu_init = 1e-9;
 };
 
+/// Second derivatives of the Lagrangian: the transcription's (exact where its dynamics and path
+/// constraint say so, see Result::hessian) or Ipopt's limited-memory quasi-Newton approximation.
+enum class HessianMode { Exact, LimitedMemory };
+/// "exact" / "limited-memory" (the problem file's names) and back; fromName throws
+/// std::invalid_argument naming the accepted names.
+std::string_view hessianModeName(HessianMode mode);
+HessianMode hessianModeFromName(std::string_view name);
+
 struct IpoptOptions {
+  /// Ipopt's tol: the scaled NLP error (dual infeasibility, constraint violation of the rows as
+  /// scaled by `scaling`, complementarity). 1e-8: Ipopt's default.
   double tol = 1e-8;
   int max_iter = 3000;
-  std::string hessian = "exact";  // or "limited-memory" (Ipopt's hessian_approximation)
+  /// Exact: the transcription assembles the Hessian in a few microseconds per node and saves
+  /// iterations over the quasi-Newton approximation.
+  HessianMode hessian = HessianMode::Exact;
+  /// An "acceptable" stop (Solved_To_Acceptable_Level) needs the scaled error below
+  /// acceptable_tol and the unscaled constraint violation below acceptable_constr_viol_tol for
+  /// acceptable_iter consecutive iterations. Set explicitly instead of Ipopt's defaults (1e-6,
+  /// 1e-2, 15): a violation of 1e-2 would let a point that misses the dynamics by a centimetre
+  /// count as a solution.
+  double acceptable_tol = 1e-6;
+  double acceptable_constr_viol_tol = 1e-6;
+  int acceptable_iter = 15;
   int print_level = 0;            // 0 = silent (no banner either); 5 = Ipopt's usual log
   std::string linear_solver = "mumps";
   /// "defects" (default): user scaling, defect rows times 1/h_k at the initial guess (see
   /// Transcription::constraint_scaling); "gradient-based" or "none": Ipopt's own.
   std::string scaling = "defects";
+  /// Any other Ipopt option as text, KEY -> VALUE (e.g. from the command line's --ipopt): its type
+  /// (number, integer, string) is that of the option Ipopt registered, so "max_cpu_time" = "60"
+  /// is a number; an unknown key or a value Ipopt's option does not accept is refused with
+  /// std::invalid_argument naming the key. Applied after the typed maps below.
+  std::vector<std::pair<std::string, std::string>> text_options;
   /// Anything else, passed to Ipopt as is (e.g. {"mu_strategy", "adaptive"}).
   std::map<std::string, std::string> string_options;
   std::map<std::string, double> numeric_options;
   std::map<std::string, int> integer_options;
-  /// Used only when solve_ipopt is given Duals (overridden by the maps above).
+  /// Used only when solveIpopt is given Duals (overridden by the maps above).
   WarmStartOptions warm_start;
 };
 
@@ -55,17 +83,17 @@ struct Duals {
   double barrier = std::numeric_limits<double>::quiet_NaN();
 };
 
-/// Solves from z0 (e.g. transcription.initial_guess()). Never throws for a failed solve: the
+/// Solves from z0 (e.g. transcription.initialGuess()). Never throws for a failed solve: the
 /// status says what happened. Throws std::invalid_argument for a z0 of the wrong size or an
 /// unknown option value.
-Result solve_ipopt(const Transcription& transcription, const Eigen::VectorXd& z0,
+Result solveIpopt(const Transcription& transcription, const Eigen::VectorXd& z0,
                    const IpoptOptions& options = {});
 
 /// Primal-dual warm start from z0 and the multipliers of an earlier solve (Ipopt's
 /// warm_start_init_point with options.warm_start): from an optimum it converges in a few
 /// iterations to the same point. Throws std::invalid_argument when the sizes do not match the
 /// transcription (a dual vector belongs to one mesh and layout only).
-Result solve_ipopt(const Transcription& transcription, const Eigen::VectorXd& z0, const Duals& duals,
+Result solveIpopt(const Transcription& transcription, const Eigen::VectorXd& z0, const Duals& duals,
                    const IpoptOptions& options = {});
 
 }  // namespace armopt::optimal_control

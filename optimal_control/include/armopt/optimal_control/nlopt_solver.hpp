@@ -24,7 +24,7 @@ struct NloptOptions {
   double max_seconds = 60.0;
 };
 
-Result solve_nlopt(const Transcription& transcription, const Eigen::VectorXd& z0,
+Result solveNlopt(const Transcription& transcription, const Eigen::VectorXd& z0,
                    const NloptOptions& options = {});
 
 }  // namespace armopt::optimal_control

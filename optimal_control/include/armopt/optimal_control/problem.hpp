@@ -1,6 +1,6 @@
 #pragma once
 // What is to be solved, independent of the transcription: boundary conditions, bounds, final
-// time, cost. See docs: design.md, "Problem file".
+// time, cost. See docs: docs/formats.md, "Problem file".
 
 #include <limits>
 #include <optional>

@@ -1,5 +1,5 @@
 #pragma once
-// The outcome of a solve, common to the Ipopt and NLopt back ends (see design.md, "Summary JSON").
+// The outcome of a solve, common to the Ipopt and NLopt back ends (see docs/formats.md, "Summary JSON").
 
 #include <limits>
 #include <string>
@@ -17,9 +17,17 @@ struct Result {
   std::string status;
   /// Ipopt: its SolverReturn as text ("SUCCESS", "LOCAL_INFEASIBILITY", ...); NLopt: a note.
   std::string detail;
-  /// Ipopt: Solve_Succeeded or Solved_To_Acceptable_Level. NLopt: a converged return code and
-  /// every constraint satisfied to the back end's feasibility tolerance.
+  /// Ipopt: Solve_Succeeded or Solved_To_Acceptable_Level (a solution, as Drake counts it, but
+  /// `acceptable` says it stopped short of tol). NLopt: a converged return code other than
+  /// ROUNDOFF_LIMITED and every constraint satisfied to the back end's feasibility tolerance.
   bool success = false;
+  /// Ipopt's Solved_To_Acceptable_Level: the point met the acceptable_* levels, not tol.
+  bool acceptable = false;
+  /// Where z comes from: "solution" (the solver's final point, finalize_solution for Ipopt),
+  /// "last iterate" (Ipopt stopped without a final point: the last iterate it accepted), or
+  /// "none" (it stopped before any iterate of its own, e.g. an option error: z is the starting
+  /// point and must not be passed off as a result).
+  std::string iterate = "solution";
   double cost = 0.0;
   /// Ipopt: iterations; NLopt: objective evaluations (NLopt counts nothing else).
   int iterations = 0;
@@ -41,7 +49,7 @@ struct Result {
   /// How second derivatives were obtained: "exact", "exact cost; dynamics second derivatives by
   /// central differences of the jacobian", "limited-memory" (BFGS), or "none".
   std::string hessian;
-  // The solution and its multipliers (for a warm start, see solve_ipopt with Duals): z, lambda
+  // The solution and its multipliers (for a warm start, see solveIpopt with Duals): z, lambda
   // (per constraint) and the bound multipliers z_lower, z_upper (Ipopt only; NLopt leaves them
   // empty), and Ipopt's final barrier parameter (NaN for NLopt).
   Eigen::VectorXd z, lambda, z_lower, z_upper;

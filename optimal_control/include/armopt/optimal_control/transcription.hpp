@@ -24,7 +24,9 @@
 //
 // Evaluation is const and allocates small temporaries; one object may serve one solver at a time.
 
+#include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <Eigen/Core>
@@ -36,10 +38,18 @@ namespace armopt::optimal_control {
 
 class Transcription {
  public:
+  /// The collocation schemes below.
+  enum class Method { Trapezoidal, HermiteSimpson };
+  /// "trapezoidal" / "hermite-simpson": the names of the problem and duals files.
+  static std::string_view methodName(Method method);
+  /// The inverse of methodName; throws std::invalid_argument naming the accepted names.
+  static Method methodFromName(std::string_view name);
+
   virtual ~Transcription() = default;
 
-  /// "trapezoidal" or "hermite-simpson".
-  virtual std::string name() const = 0;
+  virtual Method method() const = 0;
+  /// methodName(method()).
+  std::string name() const { return std::string(methodName(method())); }
   /// Order of accuracy of the state in the interval length h (local error O(h^(order+1))).
   virtual int order() const = 0;
   /// Control interpolant on interval k at sigma = (t - t_k) / h_k in [0, 1], as the scheme
@@ -52,67 +62,70 @@ class Transcription {
   int nu() const { return nu_; }
   int ng() const { return ng_; }
   int intervals() const { return mesh_.intervals(); }
-  int nodes_per_interval() const { return p_; }
+  int nodesPerInterval() const { return p_; }
   int nodes() const { return intervals() * p_ + 1; }
-  int knot_node(int k) const { return k * p_; }
-  int num_variables() const { return n_; }
-  int num_constraints() const { return m_; }
-  int num_defect_rows() const { return defect_rows_; }
-  bool free_time() const { return problem_.free_time.has_value(); }
-  bool has_peak() const { return peak_index_ >= 0; }
-  int state_index(int node) const { return node * (nx_ + nu_); }
-  int control_index(int node) const { return node * (nx_ + nu_) + nx_; }
-  int time_index() const { return time_index_; }  // -1 when T is fixed
-  int peak_index() const { return peak_index_; }  // -1 without a peak cost
+  int knotNode(int k) const { return k * p_; }
+  int numVariables() const { return n_; }
+  int numConstraints() const { return m_; }
+  int numDefectRows() const { return defect_rows_; }
+  bool freeTime() const { return problem_.free_time.has_value(); }
+  bool hasPeak() const { return peak_index_ >= 0; }
+  int stateIndex(int node) const { return node * (nx_ + nu_); }
+  int controlIndex(int node) const { return node * (nx_ + nu_) + nx_; }
+  int timeIndex() const { return time_index_; }  // -1 when T is fixed
+  int peakIndex() const { return peak_index_; }  // -1 without a peak cost
 
   const Problem& problem() const { return problem_; }
   const Mesh& mesh() const { return mesh_; }
   const ContinuousDynamics& dynamics() const { return *dynamics_; }
-  const PathConstraint* path_constraint() const { return path_; }
+  const PathConstraint* pathConstraint() const { return path_; }
 
-  double final_time(const ConstVectorRef& z) const;
-  Eigen::VectorXd node_times(const ConstVectorRef& z) const;
+  double finalTime(const ConstVectorRef& z) const;
+  Eigen::VectorXd nodeTimes(const ConstVectorRef& z) const;
 
   // ---- the NLP ----
-  /// Sizes num_variables() / num_constraints(); a missing side is +-infinity.
-  void variable_bounds(VectorRef lower, VectorRef upper) const;
-  void constraint_bounds(VectorRef lower, VectorRef upper) const;
+  /// Sizes numVariables() / numConstraints(); a missing side is +-infinity.
+  void variableBounds(VectorRef lower, VectorRef upper) const;
+  void constraintBounds(VectorRef lower, VectorRef upper) const;
 
   double cost(const ConstVectorRef& z) const;
-  void cost_gradient(const ConstVectorRef& z, VectorRef grad) const;
+  void costGradient(const ConstVectorRef& z, VectorRef grad) const;
   void constraints(const ConstVectorRef& z, VectorRef g) const;
 
   /// Constraint Jacobian in triplet form (0-based, no duplicates), assembled block by block from
   /// ContinuousDynamics::jacobian (and PathConstraint::jacobian) at each node.
-  const std::vector<int>& jacobian_rows() const { return jac_rows_; }
-  const std::vector<int>& jacobian_cols() const { return jac_cols_; }
-  void jacobian_values(const ConstVectorRef& z, VectorRef values) const;
+  const std::vector<int>& jacobianRows() const { return jac_rows_; }
+  const std::vector<int>& jacobianCols() const { return jac_cols_; }
+  void jacobianValues(const ConstVectorRef& z, VectorRef values) const;
 
   /// Lower triangle (row >= col) of the Hessian of the Lagrangian
   ///   obj_factor * J(z) + lambda' g(z):
   /// one dense (nx+nu) block per node, plus the row of T with free final time. Exact for the
   /// cost and the stencils; the dynamics' and path constraint's part is as exact as their
-  /// hessian() (see hessian_is_exact()).
-  const std::vector<int>& hessian_rows() const { return hes_rows_; }
-  const std::vector<int>& hessian_cols() const { return hes_cols_; }
-  void hessian_values(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
+  /// hessian() (see hessianIsExact()).
+  const std::vector<int>& hessianRows() const { return hes_rows_; }
+  const std::vector<int>& hessianCols() const { return hes_cols_; }
+  void hessianValues(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
                       VectorRef values) const;
-  bool hessian_is_exact() const;
+  bool hessianIsExact() const;
 
   /// Largest |defect| (unscaled, state units) at z.
-  double max_defect(const ConstVectorRef& z) const;
+  double maxDefect(const ConstVectorRef& z) const;
+  /// The same rows times constraintScaling(z) (1/h_k): the units Ipopt's tol applies to with
+  /// the "defects" scaling (an average rate over the interval, state units per second).
+  double maxScaledDefect(const ConstVectorRef& z) const;
   /// Scaling factors for g: 1/h_k on the rows of interval k's defects (h_k at z's final time),
   /// 1 elsewhere. A defect is then an average rate (x_k+1 - x_k)/h_k - mean f, O(1) however fine
   /// the mesh.
-  Eigen::VectorXd constraint_scaling(const ConstVectorRef& z) const;
+  Eigen::VectorXd constraintScaling(const ConstVectorRef& z) const;
 
   // ---- guesses and results ----
   /// Linear guess: states interpolated in time from x(0) to x(T) (free entries of x(T) take the
   /// initial value), controls zero, T at FreeTime::guess, s = 0.
-  Eigen::VectorXd initial_guess() const;
+  Eigen::VectorXd initialGuess() const;
   /// A given trajectory, interpolated linearly in time at the nodes (held beyond its ends). With
   /// free final time T starts at the trajectory's last time (clamped to the bounds).
-  Eigen::VectorXd initial_guess(const Trajectory& guess) const;
+  Eigen::VectorXd initialGuess(const Trajectory& guess) const;
   /// States and controls at every node with their times (node = 0 knot, 1 midpoint).
   Trajectory trajectory(const ConstVectorRef& z) const;
 
@@ -133,8 +146,8 @@ class Transcription {
 
  private:
   struct NodeData;
-  NodeData evaluate_nodes(const ConstVectorRef& z, bool derivatives) const;
-  int assemble_jacobian(const NodeData* data, double T, int* rows, int* cols, double* values) const;
+  NodeData evaluateNodes(const ConstVectorRef& z, bool derivatives) const;
+  int assembleJacobian(const NodeData* data, double T, int* rows, int* cols, double* values) const;
   void defects(const ConstVectorRef& z, const NodeData& data, VectorRef g) const;
 
   const ContinuousDynamics* dynamics_;
@@ -159,7 +172,7 @@ class TrapezoidalCollocation : public Transcription {
  public:
   TrapezoidalCollocation(const ContinuousDynamics& dynamics, Problem problem, Mesh mesh,
                          const PathConstraint* path = nullptr);
-  std::string name() const override { return "trapezoidal"; }
+  Method method() const override { return Method::Trapezoidal; }
   int order() const override { return 2; }
   void control(const ConstVectorRef& z, int interval, double sigma, VectorRef u) const override;
 };
@@ -174,9 +187,14 @@ class HermiteSimpsonCollocation : public Transcription {
  public:
   HermiteSimpsonCollocation(const ContinuousDynamics& dynamics, Problem problem, Mesh mesh,
                             const PathConstraint* path = nullptr);
-  std::string name() const override { return "hermite-simpson"; }
+  Method method() const override { return Method::HermiteSimpson; }
   int order() const override { return 4; }
   void control(const ConstVectorRef& z, int interval, double sigma, VectorRef u) const override;
 };
+
+/// The transcription of `method` (TrapezoidalCollocation or HermiteSimpsonCollocation). The
+/// dynamics and the path constraint are kept by reference: they must outlive it.
+std::unique_ptr<Transcription> makeTranscription(Transcription::Method method, const ContinuousDynamics& dynamics,
+                                                 Problem problem, Mesh mesh, const PathConstraint* path = nullptr);
 
 }  // namespace armopt::optimal_control
