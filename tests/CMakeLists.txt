@@ -57,6 +57,7 @@ endif()
 add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp
   ${PROJECT_SOURCE_DIR}/dynamics/src/model.cpp
   ${PROJECT_SOURCE_DIR}/core/src/io.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/integrators.cpp
   ${PROJECT_SOURCE_DIR}/core/src/json_reader.cpp
   ${PROJECT_SOURCE_DIR}/dynamics/src/step.cpp)
 target_include_directories(armopt_nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include

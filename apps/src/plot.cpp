@@ -32,12 +32,6 @@ int nodeOf(const oc::Trajectory& d, int row) {
   return row < static_cast<int>(d.node.size()) ? d.node[static_cast<std::size_t>(row)] : 0;
 }
 
-std::string indexed(const char* prefix, int i) {
-  std::string s(prefix);
-  s += std::to_string(i);
-  return s;
-}
-
 // Numbers for gnuplot's data files: 9 digits are far below a pixel.
 std::string num(double v) {
   char buf[32];
@@ -230,135 +224,144 @@ std::string findGnuplot(const std::string& hint) {
       "ARMOPT_GNUPLOT to the gnuplot executable");
 }
 
-PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const std::string& source,
-                          const std::string& out_dir, const PlotOptions& options) {
-  if (d.u.rows() != model.nq() || d.x.rows() != 2 * model.nq())
-    throw std::invalid_argument("the trajectory has " + std::to_string(d.u.rows()) + " joints, the model " +
-                                std::to_string(model.nq()));
-  // Everything that can be checked before gnuplot runs is checked first.
+namespace {
+
+// The output directory, checked before gnuplot runs: "pics/" is "pics"; it must be a directory
+// or not exist yet, in a directory that does.
+fs::path checkedOutputDirectory(const std::string& out_dir) {
   if (out_dir.empty()) throw std::invalid_argument("--out: empty directory name");
   fs::path out = fs::path(out_dir).lexically_normal();
-  if (!out.has_filename() && out.has_parent_path()) out = out.parent_path();  // "pics/" is "pics"
+  if (!out.has_filename() && out.has_parent_path()) out = out.parent_path();
   std::error_code ec;
   if (fs::exists(out, ec) && !fs::is_directory(out, ec))
     throw std::invalid_argument("--out " + out_dir + ": exists and is not a directory");
   const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
   if (!fs::is_directory(out, ec) && !fs::is_directory(parent, ec))
     throw std::invalid_argument("--out " + out_dir + ": directory '" + parent.string() + "' does not exist");
-  const std::string gnuplot = findGnuplot(options.gnuplot);
+  return out;
+}
 
-  const int n = model.nq();
+// trajectory.png: every row in time order; lines between rows, a marker per row.
+void writeTimeSeriesScript(const fs::path& dir, const oc::Trajectory& d, int n, const std::string& source,
+                           const PlotResult& result) {
   const int rows = static_cast<int>(d.t.size());
   const double t0 = d.t[0], t1 = d.t[rows - 1];
-  PlotResult result;
-  for (int r = 0; r < rows; ++r) (nodeOf(d, r) ? result.midpoints : result.knots)++;
-
-  TempDir tmp;
-  const fs::path& dir = tmp.path();
-
-  // ---- trajectory.png: every row in time order; lines between rows, a marker per row ----
-  {
-    std::ostringstream dat;
-    for (int r = 0; r < rows; ++r) {
-      dat << num(d.t[r]);
-      for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
-      for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
-      dat << ' ' << nodeOf(d, r) << '\n';
-    }
-    writeText(dir / "traj.dat", dat.str());
-    const int node_col = 2 + 3 * n;
-    std::ostringstream gp;
-    gp << "set terminal pngcairo size 1000,1000 font 'Sans,10' noenhanced\n"
-       << "set output 'trajectory.png'\n"
-       << "set multiplot layout 3,1 title "
-       << quoted(fs::path(source).filename().string() + ": " + std::to_string(result.knots) + " knots" +
-                 (result.midpoints
-                      ? ", " + std::to_string(result.midpoints) + " midpoints (filled: knot, open: midpoint)"
-                      : std::string()))
-       << "\n"
-       << "set grid\nset key outside right top\nset lmargin 10\nset rmargin 12\n"
-       << "set xrange [" << num(t0) << ":" << num(t1) << "]\n"
-       << "n = " << n << "\n";
-    const char* labels[] = {"q (rad)", "qd (rad/s)", "u (N m)"};
-    const char* names[] = {"q", "qd", "u"};
-    for (int panel = 0; panel < 3; ++panel) {
-      const int first = 2 + panel * n;  // column of joint 1
-      gp << "set ylabel '" << labels[panel] << "'\n";
-      if (panel == 2) gp << "set xlabel 't (s)'\n";
-      gp << "plot for [j=1:n] 'traj.dat' using 1:(column(" << first - 1 << "+j)) with lines lw 1.5 lc j title sprintf('"
-         << names[panel] << "%d', j), \\\n"
-         << "  for [j=1:n] 'traj.dat' using 1:(column(" << node_col << ")==0 ? column(" << first - 1
-         << "+j) : NaN) with points pt 7 ps 0.45 lc j notitle";
-      if (result.midpoints)
-        gp << ", \\\n  for [j=1:n] 'traj.dat' using 1:(column(" << node_col << ")==1 ? column(" << first - 1
-           << "+j) : NaN) with points pt 6 ps 0.5 lc j notitle";
-      gp << "\n";
-    }
-    gp << "unset multiplot\n";
-    writeText(dir / "trajectory.gp", gp.str());
+  std::ostringstream dat;
+  for (int r = 0; r < rows; ++r) {
+    dat << num(d.t[r]);
+    for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
+    for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
+    dat << ' ' << nodeOf(d, r) << '\n';
   }
+  writeText(dir / "traj.dat", dat.str());
+  const int node_col = 2 + 3 * n;
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 1000,1000 font 'Sans,10' noenhanced\n"
+     << "set output 'trajectory.png'\n"
+     << "set multiplot layout 3,1 title "
+     << quoted(fs::path(source).filename().string() + ": " + std::to_string(result.knots) + " knots" +
+               (result.midpoints
+                    ? ", " + std::to_string(result.midpoints) + " midpoints (filled: knot, open: midpoint)"
+                    : std::string()))
+     << "\n"
+     << "set grid\nset key outside right top\nset lmargin 10\nset rmargin 12\n"
+     << "set xrange [" << num(t0) << ":" << num(t1) << "]\n"
+     << "n = " << n << "\n";
+  const char* labels[] = {"q (rad)", "qd (rad/s)", "u (N m)"};
+  const char* names[] = {"q", "qd", "u"};
+  for (int panel = 0; panel < 3; ++panel) {
+    const int first = 2 + panel * n;  // column of joint 1
+    gp << "set ylabel '" << labels[panel] << "'\n";
+    if (panel == 2) gp << "set xlabel 't (s)'\n";
+    gp << "plot for [j=1:n] 'traj.dat' using 1:(column(" << first - 1 << "+j)) with lines lw 1.5 lc j title sprintf('"
+       << names[panel] << "%d', j), \\\n"
+       << "  for [j=1:n] 'traj.dat' using 1:(column(" << node_col << ")==0 ? column(" << first - 1
+       << "+j) : NaN) with points pt 7 ps 0.45 lc j notitle";
+    if (result.midpoints)
+      gp << ", \\\n  for [j=1:n] 'traj.dat' using 1:(column(" << node_col << ")==1 ? column(" << first - 1
+         << "+j) : NaN) with points pt 6 ps 0.5 lc j notitle";
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  writeText(dir / "trajectory.gp", gp.str());
+}
 
-  // ---- the poses: frames every delay of trajectory time (real-time playback), and snapshots ----
-  PlotOptions o = options;
+// When the poses are drawn: animation frames every `delay` centiseconds of trajectory time (real
+// time playback, slower when the trajectory is long) ending on the last pose, and the snapshots.
+struct PoseTimes {
+  int delay = 4;  // centiseconds
+  double dt = 0.04;
+  std::vector<double> frames, snapshots;
+};
+PoseTimes poseTimes(double t0, double t1, const PlotOptions& o) {
+  PoseTimes p;
   const double span = t1 - t0;
-  int delay = std::max(1, o.gif_delay_cs);
-  while (span / (delay / 100.0) + 1 > o.max_frames) ++delay;
-  const double dt = delay / 100.0;
-  std::vector<double> frame_t;
-  for (int k = 0; t0 + k * dt <= t1 + 1e-9 * std::max(1.0, span); ++k) frame_t.push_back(std::min(t0 + k * dt, t1));
-  if (frame_t.back() < t1 - 1e-9 * std::max(1.0, span)) frame_t.push_back(t1);  // always end on the last pose
-  const int frames = static_cast<int>(frame_t.size());
+  p.delay = std::max(1, o.gif_delay_cs);
+  while (span / (p.delay / 100.0) + 1 > o.max_frames) ++p.delay;
+  p.dt = p.delay / 100.0;
+  for (int k = 0; t0 + k * p.dt <= t1 + 1e-9 * std::max(1.0, span); ++k) p.frames.push_back(std::min(t0 + k * p.dt, t1));
+  if (p.frames.back() < t1 - 1e-9 * std::max(1.0, span)) p.frames.push_back(t1);
   const int snapshots = std::max(2, o.snapshots);
-  std::vector<double> snap_t;
-  for (int s = 0; s < snapshots; ++s) snap_t.push_back(t0 + span * s / (snapshots - 1));
+  for (int s = 0; s < snapshots; ++s) p.snapshots.push_back(t0 + span * s / (snapshots - 1));
+  return p;
+}
 
-  ad::Data data(model);
-  std::ostringstream skel, tip;
-  // One file per pose: each prism face is a 2 x 2 pm3d surface (datasets split by two blank lines);
-  // the 4th column picks the link's colour from the palette.
-  auto writePose = [&](const ArmPose& pose, const std::string& name) {
-    std::ostringstream f;
-    for (int i = 0; i < n; ++i) {
-      const auto& c = pose.boxes[i];
-      for (int axis = 0; axis < 3; ++axis) {
-        const int b = 1 << ((axis + 1) % 3), cbit = 1 << ((axis + 2) % 3);
-        for (int side = 0; side < 2; ++side) {
-          const int base = side ? (1 << axis) : 0;
-          for (int sb = 0; sb < 2; ++sb) {
-            for (int sc = 0; sc < 2; ++sc) {
-              const Eigen::Vector3d p = c.col(base | (sb ? b : 0) | (sc ? cbit : 0));
-              f << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << ' ' << i << '\n';
-            }
-            f << '\n';
+// One file per pose: each prism face is a 2 x 2 pm3d surface (datasets split by two blank lines);
+// the 4th column picks the link's colour from the palette.
+void writePose(const fs::path& path, const ArmPose& pose, int n) {
+  std::ostringstream f;
+  for (int i = 0; i < n; ++i) {
+    const auto& c = pose.boxes[i];
+    for (int axis = 0; axis < 3; ++axis) {
+      const int b = 1 << ((axis + 1) % 3), cbit = 1 << ((axis + 2) % 3);
+      for (int side = 0; side < 2; ++side) {
+        const int base = side ? (1 << axis) : 0;
+        for (int sb = 0; sb < 2; ++sb) {
+          for (int sc = 0; sc < 2; ++sc) {
+            const Eigen::Vector3d p = c.col(base | (sb ? b : 0) | (sc ? cbit : 0));
+            f << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << ' ' << i << '\n';
           }
           f << '\n';
         }
+        f << '\n';
       }
     }
-    writeText(dir / name, f.str());
-  };
-  auto skeletonBlock = [&](const ArmPose& pose) {
-    std::ostringstream s;
-    for (const auto& p : pose.skeleton) s << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << '\n';
-    return s.str();
-  };
+  }
+  writeText(path, f.str());
+}
+
+std::string skeletonBlock(const ArmPose& pose) {
+  std::ostringstream s;
+  for (const auto& p : pose.skeleton) s << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << '\n';
+  return s.str();
+}
+
+// The pose files of every frame and snapshot, the skeletons and the tip's path.
+void writePoseFiles(const fs::path& dir, const ad::Model& model, const oc::Trajectory& d, const PoseTimes& times) {
+  const int n = model.nq();
+  ad::Data data(model);
+  std::ostringstream skel, tip;
   std::string snap_skel;
-  for (int k = 0; k < frames; ++k) {
-    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, frame_t[k]));
-    writePose(pose, "f" + std::to_string(k) + ".dat");
+  for (std::size_t k = 0; k < times.frames.size(); ++k) {
+    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, times.frames[k]));
+    writePose(dir / ("f" + std::to_string(k) + ".dat"), pose, n);
     skel << skeletonBlock(pose) << "\n\n";
     const Eigen::Vector3d& p = pose.skeleton.back();
     tip << num(p.x()) << ' ' << num(p.y()) << ' ' << num(p.z()) << '\n';
   }
-  for (int s = 0; s < snapshots; ++s) {
-    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, snap_t[s]));
-    writePose(pose, "s" + std::to_string(s) + ".dat");
+  for (std::size_t s = 0; s < times.snapshots.size(); ++s) {
+    const ArmPose pose = armPose(model, data, arm_optimal_control::interpolateJointAngles(d, times.snapshots[s]));
+    writePose(dir / ("s" + std::to_string(s) + ".dat"), pose, n);
     snap_skel += skeletonBlock(pose) + "\n\n";
   }
   writeText(dir / "skel.dat", skel.str());
   writeText(dir / "snap_skel.dat", snap_skel);
   writeText(dir / "tip.dat", tip.str());
+}
 
+// The scene every 3-D picture shares (view, ranges, palette) and its decorations.
+void writeSceneScripts(const fs::path& dir, const ad::Model& model) {
+  const int n = model.nq();
   // Fixed axes for every frame: the arm's reach around joint 1 (which never moves), the floor at
   // z = 0 unless the arm goes below it.
   ArmBounds bounds = armBounds(model);
@@ -399,11 +402,20 @@ PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const
     // that would cross the prisms go.
     writeText(dir / "bare.gp", "unset grid\nset border 0\nset tics scale 0\n");
   }
+}
+
+// The animation and the filmstrip.
+void writeAnimationScripts(const fs::path& dir, const PoseTimes& times, const PlotOptions& o) {
+  const int frames = static_cast<int>(times.frames.size()), snapshots = static_cast<int>(times.snapshots.size());
+  const int delay = times.delay;
+  const double dt = times.dt;
+  const std::vector<double>& frame_t = times.frames;
+  const std::vector<double>& snap_t = times.snapshots;
   // gnuplot draws depth-sorted pm3d faces after every line of the same plot, which would hide the
   // skeleton inside the prisms: it is drawn by a second, bare plot on top (same view and ranges),
   // so the joints show through as an x-ray stick figure.
   auto drawPose = [](const std::string& pose_file, const std::string& skel_file, int index, double t,
-                     const std::string& decor, double point_size) {
+                   const std::string& decor, double point_size) {
     char title[64];
     std::snprintf(title, sizeof title, "t = %.2f s", t);
     return "load '" + decor + "'\nset title '" + title + "'\nsplot '" + pose_file +
@@ -434,17 +446,13 @@ PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const
     gp << "unset multiplot\n";
     writeText(dir / "filmstrip.gp", gp.str());
   }
+}
 
-  const std::vector<std::pair<std::string, std::string>> jobs = {
-      {"trajectory.gp", "trajectory.png"}, {"arm.gp", "arm.gif"}, {"filmstrip.gp", "filmstrip.png"}};
-  for (const auto& [script, picture] : jobs) {
-    runGnuplot(gnuplot, dir, script);
-    if (fs::file_size(dir / picture, ec) == 0 || ec)
-      throw std::runtime_error("gnuplot made no " + picture + " from " + script);
-  }
-
-  // Into out_dir: copy every picture beside its final name first, then rename them all, so a
-  // failure part-way leaves no picture (and no directory that was not there before).
+// Into out_dir: copy every picture beside its final name first, then rename them all, so a
+// failure part-way leaves no picture (and no directory that was not there before).
+void publishPictures(const fs::path& dir, const fs::path& out, const std::string& out_dir,
+                     const std::vector<std::pair<std::string, std::string>>& jobs) {
+  std::error_code ec;
   const bool created = !fs::is_directory(out, ec);
   if (created && !fs::create_directory(out, ec))
     throw std::runtime_error("--out " + out_dir + ": cannot create the directory (" + ec.message() + ")");
@@ -461,9 +469,42 @@ PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const
     if (created) fs::remove(out, ec);
     throw std::runtime_error("--out " + out_dir + ": cannot write the pictures (" + e.code().message() + ")");
   }
+}
+
+}  // namespace
+
+PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const std::string& source,
+                          const std::string& out_dir, const PlotOptions& options) {
+  if (d.u.rows() != model.nq() || d.x.rows() != 2 * model.nq())
+    throw std::invalid_argument("the trajectory has " + std::to_string(d.u.rows()) + " joints, the model " +
+                                std::to_string(model.nq()));
+  // Everything that can be checked before gnuplot runs is checked first.
+  const fs::path out = checkedOutputDirectory(out_dir);
+  const std::string gnuplot = findGnuplot(options.gnuplot);
+  const int rows = static_cast<int>(d.t.size());
+  PlotResult result;
+  for (int r = 0; r < rows; ++r) (nodeOf(d, r) ? result.midpoints : result.knots)++;
+
+  TempDir tmp;
+  const fs::path& dir = tmp.path();
+  writeTimeSeriesScript(dir, d, model.nq(), source, result);
+  const PoseTimes times = poseTimes(d.t[0], d.t[rows - 1], options);
+  writePoseFiles(dir, model, d, times);
+  writeSceneScripts(dir, model);
+  writeAnimationScripts(dir, times, options);
+
+  const std::vector<std::pair<std::string, std::string>> jobs = {
+      {"trajectory.gp", "trajectory.png"}, {"arm.gp", "arm.gif"}, {"filmstrip.gp", "filmstrip.png"}};
+  std::error_code ec;
+  for (const auto& [script, picture] : jobs) {
+    runGnuplot(gnuplot, dir, script);
+    if (fs::file_size(dir / picture, ec) == 0 || ec)
+      throw std::runtime_error("gnuplot made no " + picture + " from " + script);
+  }
+  publishPictures(dir, out, out_dir, jobs);
   for (const auto& job : jobs) result.files.push_back((out / job.second).string());
-  result.frames = frames;
-  result.frame_seconds = dt;
+  result.frames = static_cast<int>(times.frames.size());
+  result.frame_seconds = times.dt;
   return result;
 }
 

@@ -1,20 +1,8 @@
 // Tests of the generic integrators (integrators.hpp): RK4 convergence order, DOPRI5 accuracy
 // against closed-form solutions, dense output, breakpoints, statistics and failure modes.
-//
-// EIGEN_RUNTIME_NO_MALLOC lets the allocation test below forbid Eigen heap allocations while the
-// integrator steps (it adds a check to Eigen's allocator in this file's instantiations). The check
-// is an eigen_assert, compiled out under NDEBUG, so this file makes eigen_assert abort with a
-// message in every build type (what a Debug build does anyway).
-#include <cstdio>
-#include <cstdlib>
-#define EIGEN_RUNTIME_NO_MALLOC
-#define eigen_assert(x)                                                                       \
-  do {                                                                                        \
-    if (!(x)) {                                                                               \
-      std::fprintf(stderr, "Eigen assertion failed: %s (%s:%d)\n", #x, __FILE__, __LINE__); \
-      std::abort();                                                                           \
-    }                                                                                         \
-  } while (false)
+// (That stepping allocates nothing is checked in the nomalloc binary, which alone is compiled
+// with EIGEN_RUNTIME_NO_MALLOC: defining it in one file of a multi-file binary would be an ODR
+// violation that the linker may resolve by silently disarming the check.)
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/data.hpp"
@@ -328,28 +316,3 @@ TEST(IntegratorDopri5, RejectsBadArguments) {
                std::invalid_argument);
 }
 
-// After construction, stepping allocates nothing: Eigen's allocator is switched off while the
-// integrators run the arm's dynamics (aba, itself allocation-free) with outputs and breakpoints.
-TEST(IntegratorDopri5, NoAllocationWhileStepping) {
-  armopt::dynamics::Model model = armopt::dynamics::defaultArm();
-  armopt::dynamics::Data data(model);
-  VectorXd u = VectorXd::Zero(3);
-  auto rhs = [&](double t, const VectorXd& x, VectorXd& xd) {
-    u[1] = t < 0.5 ? 1.0 : -1.0;
-    xd.head(3) = x.tail(3);
-    xd.tail(3) = armopt::dynamics::aba(model, data, x.head(3), x.tail(3), u);
-  };
-  armopt::core::Dopri5 solver(6);
-  armopt::core::RungeKutta4 rk(6);
-  VectorXd x(6);
-  x << 0.3, -0.5, 2.0, 1.0, -2.0, 0.5;
-  const std::vector<double> outs{0.1, 0.25, 0.5, 0.9};
-  const std::vector<double> bps{0.5};
-  double sum = 0.0;
-  Eigen::internal::set_is_malloc_allowed(false);
-  solver.integrate(rhs, 0.0, 1.0, x, outs, [&](double, const VectorXd& y) { sum += y[0]; }, bps);
-  rk.integrate(rhs, 1.0, 1.5, 50, x);
-  Eigen::internal::set_is_malloc_allowed(true);
-  EXPECT_TRUE(x.allFinite());
-  EXPECT_TRUE(std::isfinite(sum));
-}

@@ -4,6 +4,7 @@
 //   inside the library code too);
 // - a counting global operator new, which sees what Eigen's check cannot: allocations through
 //   new (std containers, strings, exceptions); Eigen itself allocates with malloc.
+#include "armopt/core/integrators.hpp"
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/rnea.hpp"
@@ -111,4 +112,30 @@ TEST(NoMallocAlgorithms, TheCheckIsArmed) {
 }
 
 }  // namespace
+// After construction, stepping allocates nothing: Eigen's allocator is switched off while the
+// integrators run the arm's dynamics (aba, itself allocation-free) with outputs and breakpoints.
+TEST(NoMallocIntegrators, Dopri5AndRk4AllocateNothingWhileStepping) {
+  armopt::dynamics::Model model = armopt::dynamics::defaultArm();
+  armopt::dynamics::Data data(model);
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(3);
+  auto rhs = [&](double t, const Eigen::VectorXd& x, Eigen::VectorXd& xd) {
+    u[1] = t < 0.5 ? 1.0 : -1.0;
+    xd.head(3) = x.tail(3);
+    xd.tail(3) = armopt::dynamics::aba(model, data, x.head(3), x.tail(3), u);
+  };
+  armopt::core::Dopri5 solver(6);
+  armopt::core::RungeKutta4 rk(6);
+  Eigen::VectorXd x(6);
+  x << 0.3, -0.5, 2.0, 1.0, -2.0, 0.5;
+  const std::vector<double> outs{0.1, 0.25, 0.5, 0.9};
+  const std::vector<double> bps{0.5};
+  double sum = 0.0;
+  Eigen::internal::set_is_malloc_allowed(false);
+  solver.integrate(rhs, 0.0, 1.0, x, outs, [&](double, const Eigen::VectorXd& y) { sum += y[0]; }, bps);
+  rk.integrate(rhs, 1.0, 1.5, 50, x);
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_TRUE(x.allFinite());
+  EXPECT_TRUE(std::isfinite(sum));
+}
+
 }  // namespace armopt::dynamics
