@@ -133,6 +133,28 @@ double controlOvershoot(const Transcription& tr, const Eigen::VectorXd& z) {
   return worst;
 }
 
+double clampedEffort(const Transcription& tr, const Eigen::VectorXd& z) {
+  // Gauss-Legendre, 4 points on [0, 1] (Abramowitz & Stegun 25.4.30, mapped from [-1, 1]).
+  static const double a = std::sqrt(3.0 / 7.0 - 2.0 / 7.0 * std::sqrt(6.0 / 5.0));
+  static const double b = std::sqrt(3.0 / 7.0 + 2.0 / 7.0 * std::sqrt(6.0 / 5.0));
+  static const double wa = (18.0 + std::sqrt(30.0)) / 36.0, wb = (18.0 - std::sqrt(30.0)) / 36.0;
+  const double nodes[4] = {0.5 * (1 - b), 0.5 * (1 - a), 0.5 * (1 + a), 0.5 * (1 + b)};
+  const double weights[4] = {0.5 * wb, 0.5 * wa, 0.5 * wa, 0.5 * wb};
+  constexpr int kPieces = 8;
+  const Eigen::VectorXd times = tr.nodeTimes(z);
+  Eigen::VectorXd u(tr.nu());
+  double effort = 0.0;
+  for (int k = 0; k < tr.intervals(); ++k) {
+    const double h = times(tr.knotNode(k + 1)) - times(tr.knotNode(k));
+    for (int piece = 0; piece < kPieces; ++piece)
+      for (int q = 0; q < 4; ++q) {
+        clampedControl(tr, z, k, (piece + nodes[q]) / kPieces, u);
+        effort += weights[q] * (h / kPieces) * u.squaredNorm();
+      }
+  }
+  return effort;
+}
+
 bool sampleInterval(const Transcription& tr, const Eigen::VectorXd& z, int k, int samples,
                     const std::function<void(double, const Eigen::VectorXd&, const Eigen::VectorXd&)>& observer,
                     double rtol) {

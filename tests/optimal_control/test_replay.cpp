@@ -69,4 +69,30 @@ TEST(Replay, LocalErrorReplaysTheClampedControlAndSeesTheMidpoint) {
   EXPECT_NEAR(oc::localError(tr, z).max_relative, 0.01 / (1.0 + p1), 1e-8);
 }
 
+// The effort along the interpolant: exact for the unclamped quadratic, and the clamp's share
+// in closed form. u(s) = 8 + 16 s - 32 s^2 on [0, 1]: int u^2 = 64 + ... computed from the
+// polynomial; clamped, u = 8 on [0, 1/2].
+TEST(Replay, ClampedEffortIntegratesTheInterpolantTheMotorsGive) {
+  oc::Problem p = oneInterval();
+  p.u_lower(0) = -100.0;
+  p.u_upper(0) = 100.0;
+  const oc::HermiteSimpsonCollocation wide(di, p, 1);
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(wide.numVariables());
+  z(wide.controlIndex(0)) = 8.0;
+  z(wide.controlIndex(1)) = 8.0;
+  z(wide.controlIndex(2)) = -8.0;
+  // int_0^1 (8 + 16 s - 32 s^2)^2 ds = 64 + 256/3 + 1024/5 + 2*8*16/2 - 2*8*32/3 - 2*16*32/4
+  const double exact = 64.0 + 256.0 / 3.0 + 1024.0 / 5.0 + 128.0 - 512.0 / 3.0 - 256.0;
+  EXPECT_NEAR(oc::clampedEffort(wide, z), exact, 1e-12);
+  // Clamped at 8 on [0, 1/2]: 32 there, and the polynomial's integral on [1/2, 1].
+  const oc::HermiteSimpsonCollocation tight(di, oneInterval(), 1);
+  const auto F = [](double s) {  // antiderivative of (8 + 16 s - 32 s^2)^2
+    return 64 * s + 128 * s * s + (256.0 - 512.0) / 3.0 * s * s * s - 256.0 * s * s * s * s + 1024.0 / 5.0 * std::pow(s, 5);
+  };
+  const double clamped = 32.0 + F(1.0) - F(0.5);
+  EXPECT_NEAR(F(1.0) - F(0.0), exact, 1e-12);
+  // The kink at s = 1/2 falls on a piece boundary (8 pieces): the quadrature is exact there too.
+  EXPECT_NEAR(oc::clampedEffort(tight, z), clamped, 1e-12);
+}
+
 }  // namespace

@@ -438,6 +438,7 @@ struct Driver {
     rep.interval_errors = le.per_interval;
     rep.resimulation_error = oc::resimulationError(*tr, best.z);
     rep.replay_control_overshoot = oc::controlOvershoot(*tr, best.z);
+    rep.effort_along_interpolant = oc::clampedEffort(*tr, best.z);
     rep.tolerance_met = le.max <= rep.tolerance;
     rep.intervals = tr->intervals();
     rep.mesh = tr->mesh().fractions;

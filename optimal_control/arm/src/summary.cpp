@@ -34,6 +34,7 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   j["local_error_relative"] = core::jsonNumber(rep.local_error_relative);
   j["max_scaled_defect"] = core::jsonNumber(rep.max_scaled_defect);
   j["replay_control_overshoot"] = core::jsonNumber(rep.replay_control_overshoot);
+  j["effort_along_interpolant"] = core::jsonNumber(rep.effort_along_interpolant);
   j["resimulation_error"] = core::jsonNumber(rep.resimulation_error);
   j["variables"] = r.variables;
   j["constraints"] = r.constraints;
@@ -88,6 +89,7 @@ std::string optimizeReportText(const ArmProblem& problem, const OptimizeReport& 
   out << "status: " << r.status << (r.success ? (r.acceptable ? " (acceptable, not converged to tol)" : "") : " (not solved)")
       << "\n"
       << "cost: " << format("%.12g", r.cost) << "\n"
+      << "effort along the clamped control interpolant: " << format("%.12g", rep.effort_along_interpolant) << "\n"
       << "duration: " << format("%.12g", r.duration) << " s\n"
       << "intervals: " << rep.intervals << " (" << oc::Transcription::methodName(rep.method)
       << (rep.refinements ? ", " + std::to_string(rep.refinements) + " refinements" : std::string()) << ")\n"

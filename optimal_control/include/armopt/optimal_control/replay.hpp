@@ -38,6 +38,13 @@ double resimulationError(const Transcription& tr, const Eigen::VectorXd& z, doub
 /// up to 2 (both schemes here): the extremes of each interval's quadratic are found analytically.
 double controlOvershoot(const Transcription& tr, const Eigen::VectorXd& z);
 
+/// The effort integral of u'u dt along the control interpolant clamped to the bounds (what the
+/// motors would give), by 4-point Gauss-Legendre quadrature on 8 equal pieces of each interval:
+/// exact for the unclamped interpolants here (a quadratic u gives a quartic u'u), and a clamp's
+/// kink costs O(piece^2) of one piece. The transcription's own cost is the nodal quadrature
+/// (Simpson for Hermite-Simpson); this is the figure a peer's effort should be compared with.
+double clampedEffort(const Transcription& tr, const Eigen::VectorXd& z);
+
 /// Integrates interval k of z from its first knot under the clamped control (as localError) and
 /// calls observer(t, x, u) at samples + 1 evenly spaced times, both ends included. False when
 /// the integration cannot finish.

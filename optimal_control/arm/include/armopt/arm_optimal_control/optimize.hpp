@@ -75,6 +75,9 @@ struct OptimizeReport {
   /// The largest amount by which the control interpolant leaves the control bounds before it is
   /// clamped for the replays (N m for an arm); 0 when it never does.
   double replay_control_overshoot = 0.0;
+  /// The effort integral of u'u along the clamped control interpolant (oc::clampedEffort), beside
+  /// the cost, which is the nodal quadrature of the weighted cost terms.
+  double effort_along_interpolant = 0.0;
   /// The largest defect row as Ipopt sees it (divided by its interval's length: what `tol`
   /// bounds), beside result.max_defect (unscaled, state units).
   double max_scaled_defect = 0.0;
