@@ -23,13 +23,6 @@ namespace {
 using Complex = std::complex<double>;
 constexpr double kTiny = std::numeric_limits<double>::min();
 
-std::string formatNumber(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-
 std::string formatComplex(Complex z) {
   std::ostringstream s;
   s.precision(6);
@@ -107,7 +100,7 @@ void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen
       throw std::invalid_argument(
           who + ": (A, B) is not stabilizable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
           unstableWord(domain) + " and uncontrollable (PBH test: the smallest singular value of [A - lambda I, B] is " +
-          formatNumber(smin) + ", at most " + formatNumber(rank_tolerance) + " of its norm " + formatNumber(smax) +
+          internal::formatNumber(smin) + ", at most " + internal::formatNumber(rank_tolerance) + " of its norm " + internal::formatNumber(smax) +
           "); no feedback can move it: actuate that mode (change B) or leave it out of the model");
     }
   }
@@ -125,7 +118,7 @@ void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::
           who + ": (Q, A) is not detectable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
           unstableWord(domain) +
           " and unobserved by the cost (PBH test: the smallest singular value of [A - lambda I; Q] is " +
-          formatNumber(smin) + ", at most " + formatNumber(rank_tolerance) + " of its norm " + formatNumber(smax) +
+          internal::formatNumber(smin) + ", at most " + internal::formatNumber(rank_tolerance) + " of its norm " + internal::formatNumber(smax) +
           "); the cheapest control would leave that mode alone: give it weight in Q");
     }
   }
@@ -213,7 +206,7 @@ Eigen::MatrixXd checkedInitialGain(const Eigen::MatrixXd& A, const Eigen::Matrix
   if (domain == TimeDomain::Continuous ? !(m < 0.0) : !(m < 1.0))
     throw std::invalid_argument(who + ": initial_gain does not stabilize A - B K (" +
                                 (domain == TimeDomain::Continuous ? "largest real part " : "spectral radius ") +
-                                formatNumber(m) + "); Newton's method needs a stabilizing start");
+                                internal::formatNumber(m) + "); Newton's method needs a stabilizing start");
   return K0;
 }
 
@@ -245,9 +238,9 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
     return (M - M.transpose()).cwiseAbs().maxCoeff() / std::max(M.cwiseAbs().maxCoeff(), kTiny);
   };
   if (asymmetry(Q) > options.symmetry_tolerance)
-    throw std::invalid_argument(who + ": Q must be symmetric (relative asymmetry " + formatNumber(asymmetry(Q)) + ")");
+    throw std::invalid_argument(who + ": Q must be symmetric (relative asymmetry " + internal::formatNumber(asymmetry(Q)) + ")");
   if (asymmetry(R) > options.symmetry_tolerance)
-    throw std::invalid_argument(who + ": R must be symmetric (relative asymmetry " + formatNumber(asymmetry(R)) + ")");
+    throw std::invalid_argument(who + ": R must be symmetric (relative asymmetry " + internal::formatNumber(asymmetry(R)) + ")");
   CheckedWeights w{0.5 * (Q + Q.transpose()), 0.5 * (R + R.transpose())};
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eq(w.Q, Eigen::EigenvaluesOnly);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> er(w.R, Eigen::EigenvaluesOnly);
@@ -257,11 +250,11 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
                          std::max(eq.eigenvalues().cwiseAbs().maxCoeff(), kTiny);
   if (eq.eigenvalues()[0] < q_floor)
     throw std::invalid_argument(who + ": Q must be positive semi-definite (smallest eigenvalue " +
-                                formatNumber(eq.eigenvalues()[0]) + "): a negative state cost is not a regulator's");
+                                internal::formatNumber(eq.eigenvalues()[0]) + "): a negative state cost is not a regulator's");
   if (!(er.eigenvalues()[0] >
         static_cast<double>(m) * std::numeric_limits<double>::epsilon() * er.eigenvalues().cwiseAbs().maxCoeff()))
     throw std::invalid_argument(who + ": R must be positive definite (smallest eigenvalue " +
-                                formatNumber(er.eigenvalues()[0]) + "): every input needs a positive cost");
+                                internal::formatNumber(er.eigenvalues()[0]) + "): every input needs a positive cost");
   requireStabilizable(A, B, domain, options.rank_tolerance, who);
   requireDetectable(A, w.Q, domain, options.rank_tolerance, who);
   return w;

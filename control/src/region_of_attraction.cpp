@@ -1,5 +1,6 @@
 // Region of attraction by sampling and bisection, simulated in parallel with per-sample seeds.
 #include "armopt/control/region_of_attraction.hpp"
+#include "riccati_internal.hpp"
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/data.hpp"
@@ -19,13 +20,6 @@
 namespace armopt::control {
 namespace {
 
-std::string formatNumber(double v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << v;
-  return s.str();
-}
-
 // A uniform double in [0, 1) from the top 53 bits: the same on every platform, unlike
 // std::uniform_real_distribution, whose algorithm the standard leaves open.
 double unitUniform(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
@@ -43,8 +37,8 @@ void checkInputs(const dynamics::Model& model, const EquilibriumLqr& c, const Ei
     const double u = c.u_equilibrium[i];
     if (!(u_min[i] < u && u < u_max[i]))
       throw std::invalid_argument(who + ": the equilibrium torque u*" + std::to_string(i + 1) + " = " +
-                                  formatNumber(u) + " is not strictly inside [u_min, u_max] = [" +
-                                  formatNumber(u_min[i]) + ", " + formatNumber(u_max[i]) +
+                                  internal::formatNumber(u, 10) + " is not strictly inside [u_min, u_max] = [" +
+                                  internal::formatNumber(u_min[i], 10) + ", " + internal::formatNumber(u_max[i], 10) +
                                   "]: the saturated controller cannot hold the equilibrium");
   }
   if (o.samples < 1) throw std::invalid_argument(who + ": samples must be at least 1");

@@ -5,9 +5,18 @@
 
 #include <Eigen/Core>
 
+#include <sstream>
 #include <string>
 
 namespace armopt::control::internal {
+
+// Numbers in the module's messages: a few significant digits, which is what a reader acts on.
+inline std::string formatNumber(double v, int digits = 6) {
+  std::ostringstream s;
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
 
 // Sizes, finiteness, symmetry (then symmetrized), Q >= 0, R > 0, stabilizability and
 // detectability; returns the symmetrized Q and R.

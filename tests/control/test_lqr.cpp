@@ -14,6 +14,8 @@
 #include <Eigen/Cholesky>
 #include <gtest/gtest.h>
 
+#include "control/helpers.hpp"
+
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -25,17 +27,8 @@ namespace {
 
 using dynamics::Model;
 
-Eigen::MatrixXd gaussian(int rows, int cols, std::mt19937& rng) {
-  std::normal_distribution<double> d(0.0, 1.0);
-  Eigen::MatrixXd M(rows, cols);
-  for (int j = 0; j < cols; ++j)
-    for (int i = 0; i < rows; ++i) M(i, j) = d(rng);
-  return M;
-}
-
-double relative(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  return (a - b).norm() / std::max(b.norm(), 1e-300);
-}
+using armopt::control::test::gaussian;
+using armopt::control::test::relative;
 
 std::string scientific(double v) {
   char buffer[32];
