@@ -1,0 +1,80 @@
+// The exact one-period map of a continuous system under a held input, and its Jacobians.
+//
+//   x_(k+1) = Phi(x_k, u_k, h):  the solution at t + h of xdot = f(x, u_k) from x(t) = x_k, u_k
+//   held (zero-order hold), f time-invariant;
+//   A = dPhi/dx (nx x nx),  B = dPhi/du (nx x nu).
+//
+// The Jacobians come from the variational equations integrated together with the state,
+//   d/dt Phi_x = F_x(x(t), u) Phi_x,        Phi_x(0) = I,
+//   d/dt Phi_u = F_x(x(t), u) Phi_u + F_u,  Phi_u(0) = 0,
+// (E. Hairer, S. P. Norsett, G. Wanner, Solving Ordinary Differential Equations I, 2nd ed.,
+// Springer 1993, §I.14, "Derivatives with respect to parameters and initial values"), by the
+// adaptive Dormand-Prince 5(4) integrator of core/include/armopt/core/integrators.hpp with the
+// error controlled on every component (state and sensitivities). F_x, F_u are the system's own
+// exact continuous Jacobians: for the arm, optimal_control/arm's ArmDynamics, i.e. the
+// differentiable step's Jet method (dynamics/include/armopt/dynamics/step.hpp). Unlike the
+// Jacobians of one RK4 step of length h, A and B are then those of the true flow to the
+// integration tolerance (rtol 1e-11 by default), and agree with central differences of the map
+// itself to ~1e-9 (tests/control/test_tvlqr_period_map.cpp). For a linear system they are the exact
+// zero-order hold expm([A B; 0 0] h) of control/include/armopt/control/lqr.hpp.
+//
+// The map object holds its workspaces: after construction, map() and jacobians() allocate nothing
+// themselves (the products of the variational equations are evaluated lazily, into the
+// integrator's own vectors). One object serves one thread at a time (the dynamics it calls may
+// keep workspaces of their own).
+#pragma once
+
+#include "armopt/core/integrators.hpp"
+#include "armopt/optimal_control/dynamics_interface.hpp"
+
+#include <Eigen/Core>
+
+namespace armopt::control {
+
+// DOPRI5 tolerances of the period map: rtol 1e-11, atol 1e-13. The Jacobians feed a Riccati
+// recursion over hundreds of periods and are compared with differences of the map at 1e-8, so
+// their integration error must sit well below that; 1e-11 costs about 1.6 times the steps of the
+// simulator's 1e-10 (error ~ h^5) and stays four orders above the rounding floor of a 10 ms
+// period (~1e-15 per step). The step budget covers periods of many seconds.
+inline core::Dopri5Options periodMapIntegratorDefaults() {
+  core::Dopri5Options o;
+  o.rtol = 1e-11;
+  o.atol = 1e-13;
+  o.max_steps = 1000000;
+  return o;
+}
+
+struct PeriodMapOptions {
+  // The integrator of the state and of the variational equations (both at the same tolerances).
+  core::Dopri5Options integrator = periodMapIntegratorDefaults();
+};
+
+class PeriodMap {
+ public:
+  // Keeps a reference to `dynamics`, which must outlive the map.
+  explicit PeriodMap(const optimal_control::ContinuousDynamics& dynamics, const PeriodMapOptions& options = {});
+
+  int nx() const { return nx_; }
+  int nu() const { return nu_; }
+
+  // x_next = Phi(x, u, h); h > 0.
+  void map(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h,
+           Eigen::Ref<Eigen::VectorXd> x_next);
+  // x_next, A = dPhi/dx and B = dPhi/du.
+  void jacobians(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h,
+                 Eigen::Ref<Eigen::VectorXd> x_next, Eigen::Ref<Eigen::MatrixXd> A, Eigen::Ref<Eigen::MatrixXd> B);
+
+  // Steps and right-hand-side evaluations since construction (state-only and variational runs).
+  core::IntegratorStats stats() const;
+
+ private:
+  void check(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h) const;
+
+  const optimal_control::ContinuousDynamics* f_;
+  int nx_, nu_;
+  core::Dopri5 state_integrator_, variational_integrator_;
+  Eigen::VectorXd u_, x_, z_, xdot_;
+  Eigen::MatrixXd Fx_, Fu_;
+};
+
+}  // namespace armopt::control

@@ -1,0 +1,216 @@
+// TVLQR: period-map Jacobians along the reference, the backward Riccati recursion, export.
+#include "armopt/control/tvlqr.hpp"
+
+#include "armopt/arm_optimal_control/arm_dynamics.hpp"
+#include "armopt/core/io.hpp"
+#include "armopt/core/json.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <nlohmann/json.hpp>
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+namespace armopt::control {
+namespace {
+
+void requireWeights(const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                    const Eigen::Ref<const Eigen::MatrixXd>& Qf, int nx, int nu, const std::string& who) {
+  const auto sized = [](const Eigen::Ref<const Eigen::MatrixXd>& M, int n) { return M.rows() == n && M.cols() == n; };
+  if (!sized(Q, nx) || !sized(Qf, nx) || !sized(R, nu))
+    throw std::invalid_argument(who + ": Q and Qf must be " + std::to_string(nx) + " x " + std::to_string(nx) +
+                                " and R " + std::to_string(nu) + " x " + std::to_string(nu));
+  const auto symmetric = [](const Eigen::Ref<const Eigen::MatrixXd>& M) {
+    return (M - M.transpose()).norm() <= 1e-10 * std::max(1.0, M.norm());
+  };
+  if (!symmetric(Q) || !symmetric(R) || !symmetric(Qf))
+    throw std::invalid_argument(who + ": Q, R and Qf must be symmetric");
+  const auto minEigen = [](const Eigen::Ref<const Eigen::MatrixXd>& M) {
+    return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(M, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+  };
+  if (minEigen(Q) < -1e-12 * std::max(1.0, Q.norm()) || minEigen(Qf) < -1e-12 * std::max(1.0, Qf.norm()))
+    throw std::invalid_argument(who + ": Q and Qf must be positive semi-definite (a negative weight rewards deviation)");
+  if (!(minEigen(R) > 0.0)) throw std::invalid_argument(who + ": R must be positive definite (every torque costs)");
+}
+
+nlohmann::json rows(const Eigen::MatrixXd& M) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < M.rows(); ++i) a.push_back(core::jsonArray(M.row(i).transpose()));
+  return a;
+}
+
+}  // namespace
+
+Eigen::MatrixXd defaultTrackingQ(int joints) {
+  Eigen::VectorXd d(2 * joints);
+  d << Eigen::VectorXd::Constant(joints, 100.0), Eigen::VectorXd::Constant(joints, 1.0);
+  return d.asDiagonal();
+}
+
+Eigen::MatrixXd defaultTrackingR(int joints) { return Eigen::MatrixXd::Identity(joints, joints); }
+
+FiniteHorizonLqr finiteHorizonDiscreteLqr(const std::vector<Eigen::MatrixXd>& A, const std::vector<Eigen::MatrixXd>& B,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& R,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& Qf) {
+  const std::string who = "finiteHorizonDiscreteLqr";
+  const int nx = static_cast<int>(Q.rows()), nu = static_cast<int>(R.rows());
+  requireWeights(Q, R, Qf, nx, nu, who);
+  if (A.size() != B.size()) throw std::invalid_argument(who + ": one B_k per A_k");
+  const std::size_t N = A.size();
+  for (std::size_t k = 0; k < N; ++k)
+    if (A[k].rows() != nx || A[k].cols() != nx || B[k].rows() != nx || B[k].cols() != nu)
+      throw std::invalid_argument(who + ": A_" + std::to_string(k) + " must be nx x nx and B_" + std::to_string(k) +
+                                  " nx x nu (Q and R give the sizes)");
+  FiniteHorizonLqr out;
+  out.K.resize(N);
+  out.S.resize(N + 1);
+  out.S[N] = 0.5 * (Qf + Qf.transpose());
+  Eigen::MatrixXd SB(nx, nu), Acl(nx, nx);
+  for (std::size_t k = N; k-- > 0;) {
+    const Eigen::MatrixXd& S1 = out.S[k + 1];
+    SB.noalias() = S1 * B[k];
+    const Eigen::MatrixXd H = R + B[k].transpose() * SB;
+    out.K[k] = H.ldlt().solve(SB.transpose() * A[k]);
+    Acl = A[k];
+    Acl.noalias() -= B[k] * out.K[k];
+    Eigen::MatrixXd S = Q + out.K[k].transpose() * R * out.K[k] + Acl.transpose() * S1 * Acl;
+    out.S[k] = 0.5 * (S + S.transpose());
+  }
+  return out;
+}
+
+Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const TrackingReference& reference,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Qf, const PeriodMapOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const int nx = reference.nx(), nu = reference.nu(), N = reference.ticks();
+  if (dynamics.nx() != nx || dynamics.nu() != nu)
+    throw std::invalid_argument("designTvlqr: the dynamics and the reference differ in size");
+  requireWeights(Q, R, Qf, nx, nu, "designTvlqr");
+  Tvlqr g;
+  g.period = reference.period();
+  g.t.resize(N + 1);
+  for (int k = 0; k <= N; ++k) g.t(k) = reference.tickTime(k);
+  g.x_ref = reference.states();
+  g.u_ff = reference.feedForward();
+  g.A.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nx));
+  g.B.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nu));
+  g.hold_defect.resize(N);
+  PeriodMap map(dynamics, options);
+  Eigen::VectorXd x_next(nx);
+  for (int k = 0; k < N; ++k) {
+    map.jacobians(g.x_ref.col(k), g.u_ff.col(k), g.period, x_next, g.A[static_cast<std::size_t>(k)],
+                  g.B[static_cast<std::size_t>(k)]);
+    g.hold_defect(k) = (x_next - g.x_ref.col(k + 1)).cwiseAbs().maxCoeff();
+  }
+  FiniteHorizonLqr lqr = finiteHorizonDiscreteLqr(g.A, g.B, Q, R, Qf);
+  g.K = std::move(lqr.K);
+  g.S = std::move(lqr.S);
+  g.Q = Q;
+  g.R = R;
+  g.Qf = g.S.back();
+  g.integrator_evaluations = map.stats().evaluations;
+  g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return g;
+}
+
+Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::shared_ptr<const dynamics::Model> model = reference.model();
+  if (!model)
+    throw std::invalid_argument(
+        "designTvlqr: the reference has no arm model (build it with armReference, or call the generic designTvlqr "
+        "with the system's dynamics and a terminal weight)");
+  const int n = model->nq();
+  const Eigen::MatrixXd Q = options.Q.size() ? options.Q : defaultTrackingQ(n);
+  const Eigen::MatrixXd R = options.R.size() ? options.R : defaultTrackingR(n);
+  EquilibriumLqrOptions hold_options;
+  hold_options.dare = options.dare;
+  hold_options.u_equilibrium = reference.holdTorque();
+  // The hold: the discrete LQR at the final pose (at rest: armReference checked it).
+  EquilibriumLqr hold =
+      discreteTimeLinearQuadraticRegulator(*model, reference.finalState(), reference.period(), Q, R, hold_options);
+  const arm_optimal_control::ArmDynamics planning(*model);  // exact Jet Jacobians
+  Tvlqr g = designTvlqr(planning, reference, Q, R, options.Qf ? *options.Qf : hold.S, options.period_map);
+  g.hold = std::move(hold);
+  g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return g;
+}
+
+std::vector<std::string> tvlqrGainColumns(const Tvlqr& g) {
+  const int nx = static_cast<int>(g.x_ref.rows()), nu = static_cast<int>(g.u_ff.rows()), nq = nx / 2;
+  // Built by appending (GCC 12 warns falsely, -Wrestrict, on "literal" + std::to_string(i)).
+  const auto name = [](const char* prefix, int i, const char* suffix, int j = 0) {
+    std::string s(prefix);
+    s += std::to_string(i);
+    s += suffix;
+    if (j > 0) s += std::to_string(j);
+    return s;
+  };
+  std::vector<std::string> c{"t"};
+  for (int i = 1; i <= nq; ++i) c.push_back(name("q", i, "_ref"));
+  for (int i = 1; i <= nx - nq; ++i) c.push_back(name("qd", i, "_ref"));
+  for (int i = 1; i <= nu; ++i) c.push_back(name("u", i, "_ff"));
+  for (int i = 1; i <= nu; ++i)
+    for (int j = 1; j <= nx; ++j) c.push_back(name("K", i, "_", j));
+  for (int i = 1; i <= nx; ++i)
+    for (int j = 1; j <= nx; ++j) c.push_back(name("S", i, "_", j));
+  return c;
+}
+
+Eigen::MatrixXd tvlqrGainTable(const Tvlqr& g) {
+  const int nx = static_cast<int>(g.x_ref.rows()), nu = static_cast<int>(g.u_ff.rows()), N = g.ticks();
+  Eigen::MatrixXd table(N + 1, 1 + nx + nu + nu * nx + nx * nx);
+  const bool has_hold = g.hold.K.size() > 0;
+  for (int k = 0; k <= N; ++k) {
+    const Eigen::MatrixXd& K = k < N ? g.K[static_cast<std::size_t>(k)]
+                                     : (has_hold ? g.hold.K : Eigen::MatrixXd(Eigen::MatrixXd::Zero(nu, nx)));
+    const Eigen::VectorXd u = k < N ? Eigen::VectorXd(g.u_ff.col(k))
+                                    : (has_hold ? g.hold.u_equilibrium : Eigen::VectorXd(Eigen::VectorXd::Zero(nu)));
+    const Eigen::MatrixXd Kt = K.transpose(), St = g.S[static_cast<std::size_t>(k)].transpose();
+    table(k, 0) = g.t(k);
+    table.row(k).segment(1, nx) = g.x_ref.col(k).transpose();
+    table.row(k).segment(1 + nx, nu) = u.transpose();
+    table.row(k).segment(1 + nx + nu, nu * nx) = Eigen::Map<const Eigen::RowVectorXd>(Kt.data(), nu * nx);
+    table.row(k).segment(1 + nx + nu + nu * nx, nx * nx) = Eigen::Map<const Eigen::RowVectorXd>(St.data(), nx * nx);
+  }
+  return table;
+}
+
+void writeTvlqrGainsCsv(const std::string& path, const Tvlqr& gains) {
+  core::writeCsv(path, tvlqrGainColumns(gains), tvlqrGainTable(gains));
+}
+
+nlohmann::json tvlqrGainsJson(const Tvlqr& g) {
+  nlohmann::json j;
+  j["format"] = "armopt tvlqr 1";
+  j["period"] = g.period;
+  j["t"] = core::jsonArray(g.t);
+  j["x_ref"] = rows(g.x_ref.transpose());
+  j["u_ff"] = rows(g.u_ff.transpose());
+  nlohmann::json K = nlohmann::json::array(), S = nlohmann::json::array();
+  for (const Eigen::MatrixXd& k : g.K) K.push_back(rows(k));
+  for (const Eigen::MatrixXd& s : g.S) S.push_back(rows(s));
+  j["K"] = std::move(K);
+  j["S"] = std::move(S);
+  j["Q"] = rows(g.Q);
+  j["R"] = rows(g.R);
+  j["Qf"] = rows(g.Qf);
+  if (g.hold.K.size() > 0)
+    j["hold"] = {{"x", core::jsonArray(g.hold.x_equilibrium)},
+                 {"u", core::jsonArray(g.hold.u_equilibrium)},
+                 {"K", rows(g.hold.K)},
+                 {"S", rows(g.hold.S)}};
+  else
+    j["hold"] = nullptr;
+  return j;
+}
+
+void writeTvlqrGainsJson(const std::string& path, const Tvlqr& gains) {
+  core::writeFileAtomically(path, tvlqrGainsJson(gains).dump(1) + "\n");
+}
+
+}  // namespace armopt::control

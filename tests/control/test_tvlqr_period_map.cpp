@@ -1,0 +1,108 @@
+// The period map's Jacobians: on a linear system they are the exact zero-order hold
+// expm([A B; 0 0] h) (control/include/armopt/control/lqr.hpp), on the arm they agree with central
+// differences of the map itself integrated at rtol 1e-12, and one RK4 step of the same period is
+// far from both (the reason the design integrates the variational equations).
+#include "armopt/arm_optimal_control/arm_dynamics.hpp"
+#include "armopt/control/lqr.hpp"
+#include "armopt/control/period_map.hpp"
+#include "armopt/dynamics/model.hpp"
+#include "armopt/dynamics/step.hpp"
+
+#include "control/helpers.hpp"
+#include "control/linear_system.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <random>
+
+namespace {
+
+using namespace armopt::control;
+namespace aoc = armopt::arm_optimal_control;
+namespace dyn = armopt::dynamics;
+
+TEST(TvlqrPeriodMap, LinearSystemGivesTheExactZeroOrderHold) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 5; ++trial) {
+    const int nx = 2 + trial, nu = 1 + trial % 2;
+    const Eigen::MatrixXd A = test::gaussian(nx, nx, rng), B = test::gaussian(nx, nu, rng);
+    const test::LinearSystem sys(A, B);
+    PeriodMap map(sys);
+    const double h = 0.05;
+    Eigen::MatrixXd Ad(nx, nx), Bd(nx, nu);
+    const Eigen::VectorXd x = test::gaussian(nx, 1, rng), u = test::gaussian(nu, 1, rng);
+    Eigen::VectorXd x_next(nx);
+    map.jacobians(x, u, h, x_next, Ad, Bd);
+    const ZeroOrderHold zoh = zeroOrderHold(A, B, h);
+    const double eA = test::relative(Ad, zoh.A), eB = test::relative(Bd, zoh.B);
+    const double ex = test::relative(x_next, zoh.A * x + zoh.B * u);
+    std::printf("linear %d x %d: A %.2e  B %.2e  x %.2e\n", nx, nu, eA, eB, ex);
+    // rtol 1e-11 per step on components of order one, a handful of steps.
+    EXPECT_LT(eA, 1e-10);
+    EXPECT_LT(eB, 1e-10);
+    EXPECT_LT(ex, 1e-10);
+  }
+}
+
+// Central differences of the state-only map at rtol 1e-12. The step 1e-5 balances the truncation
+// error delta^2 Phi''' / 6 (measured: 1.1e-6 at delta = 1e-3, falling as delta^2 to 1.1e-10 at
+// 1e-5) against the integration noise of the differenced maps (rtol / delta ~ 1e-7 at worst, far
+// less while the perturbed runs take the same steps: 1.3e-10 measured on B at 1e-5).
+TEST(TvlqrPeriodMap, ArmJacobiansMatchDifferencesOfTheMap) {
+  const dyn::Model model = dyn::defaultArm();
+  const aoc::ArmDynamics arm(model);
+  PeriodMap map(arm);
+  PeriodMapOptions fine;
+  fine.integrator.rtol = 1e-12;
+  fine.integrator.atol = 1e-14;
+  PeriodMap reference(arm, fine);
+  const double h = 0.01, delta = 1e-5;
+  const Eigen::VectorXd states[] = {
+      (Eigen::VectorXd(6) << 0.3, -0.8, 1.1, 1.5, -2.0, 3.0).finished(),
+      (Eigen::VectorXd(6) << 1.5, 1.2, -0.4, -0.2, 0.7, -4.0).finished(),
+  };
+  const Eigen::VectorXd u = (Eigen::VectorXd(3) << 5.0, -12.0, 3.0).finished();
+  for (const Eigen::VectorXd& x : states) {
+    Eigen::MatrixXd A(6, 6), B(6, 3), Afd(6, 6), Bfd(6, 3);
+    Eigen::VectorXd x_next(6), xp(6), xm(6);
+    map.jacobians(x, u, h, x_next, A, B);
+    for (int j = 0; j < 6; ++j) {
+      Eigen::VectorXd a = x, b = x;
+      a(j) += delta;
+      b(j) -= delta;
+      reference.map(a, u, h, xp);
+      reference.map(b, u, h, xm);
+      Afd.col(j) = (xp - xm) / (2 * delta);
+    }
+    for (int j = 0; j < 3; ++j) {
+      Eigen::VectorXd a = u, b = u;
+      a(j) += delta;
+      b(j) -= delta;
+      reference.map(x, a, h, xp);
+      reference.map(x, b, h, xm);
+      Bfd.col(j) = (xp - xm) / (2 * delta);
+    }
+    const double eA = (A - Afd).cwiseAbs().maxCoeff(), eB = (B - Bfd).cwiseAbs().maxCoeff();
+    // One RK4 step of the same period (the differentiable step's exact Jacobians).
+    dyn::DifferentiableStep step(model, {dyn::DerivativeMethod::Jet});
+    Eigen::MatrixXd Ark(6, 6), Brk(6, 3);
+    step.stepJacobian(x, u, h, xp, Ark, Brk);
+    const double rk4 = std::max((Ark - A).cwiseAbs().maxCoeff(), (Brk - B).cwiseAbs().maxCoeff());
+    std::printf("arm: |A - dA| %.2e  |B - dB| %.2e  (|A| %.2f, |B| %.3f; one RK4 step is %.2e off)\n", eA, eB,
+                A.cwiseAbs().maxCoeff(), B.cwiseAbs().maxCoeff(), rk4);
+    EXPECT_LT(eA, 1e-8);
+    EXPECT_LT(eB, 1e-8);
+    EXPECT_GT(rk4, 1e-7);
+  }
+}
+
+TEST(TvlqrPeriodMap, RefusesBadArguments) {
+  const test::LinearSystem sys(Eigen::MatrixXd::Identity(2, 2), Eigen::MatrixXd::Ones(2, 1));
+  PeriodMap map(sys);
+  Eigen::VectorXd x_next(2);
+  EXPECT_THROW(map.map(Eigen::VectorXd::Zero(3), Eigen::VectorXd::Zero(1), 0.01, x_next), std::invalid_argument);
+  EXPECT_THROW(map.map(Eigen::VectorXd::Zero(2), Eigen::VectorXd::Zero(1), 0.0, x_next), std::invalid_argument);
+}
+
+}  // namespace
