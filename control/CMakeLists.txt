@@ -7,9 +7,12 @@ add_library(armopt_control
   src/dare.cpp
   src/lqr.cpp
   src/region_of_attraction.cpp
+  src/equilibrium_design.cpp
   src/period_map.cpp
   src/reference.cpp
   src/tvlqr.cpp
+  src/controllers.cpp
+  src/closed_loop.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
 set_target_properties(armopt_control PROPERTIES EXPORT_NAME control)

@@ -13,6 +13,7 @@ PeriodMap::PeriodMap(const optimal_control::ContinuousDynamics& dynamics, const 
       nu_(dynamics.nu()),
       state_integrator_(dynamics.nx(), options.integrator),
       variational_integrator_(dynamics.nx() * (1 + dynamics.nx() + dynamics.nu()), options.integrator),
+      variational_options_(options.integrator),
       u_(dynamics.nu()),
       x_(dynamics.nx()),
       z_(dynamics.nx() * (1 + dynamics.nx() + dynamics.nu())),
@@ -65,7 +66,14 @@ void PeriodMap::jacobians(const Eigen::Ref<const Eigen::VectorXd>& x, const Eige
     dPu.noalias() = Fx_.lazyProduct(Pu);
     dPu += Fu_;
   };
+  // Start from the step the previous call ended on (calls along a trajectory see similar motion):
+  // hinit and the 10x-per-step growth from its cautious guess cost more than the period itself.
+  if (carried_step_ > 0.0) {
+    variational_options_.initial_step = carried_step_;
+    variational_integrator_.setOptions(variational_options_);
+  }
   variational_integrator_.integrate(rhs, 0.0, h, z_);
+  carried_step_ = variational_integrator_.proposedStep();
   x_next = z_.head(n);
   A = Eigen::Map<const Eigen::MatrixXd>(z_.data() + n, n, n);
   B = Eigen::Map<const Eigen::MatrixXd>(z_.data() + n + n * n, n, m);

@@ -60,7 +60,9 @@ class PeriodMap {
   // x_next = Phi(x, u, h); h > 0.
   void map(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h,
            Eigen::Ref<Eigen::VectorXd> x_next);
-  // x_next, A = dPhi/dx and B = dPhi/du.
+  // x_next, A = dPhi/dx and B = dPhi/du. The first step of the integration is the one the previous
+  // call proposed (none: Hairer's hinit), since consecutive calls along a trajectory see similar
+  // motion; the error control makes the result independent of it to the tolerance.
   void jacobians(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h,
                  Eigen::Ref<Eigen::VectorXd> x_next, Eigen::Ref<Eigen::MatrixXd> A, Eigen::Ref<Eigen::MatrixXd> B);
 
@@ -73,6 +75,8 @@ class PeriodMap {
   const optimal_control::ContinuousDynamics* f_;
   int nx_, nu_;
   core::Dopri5 state_integrator_, variational_integrator_;
+  core::Dopri5Options variational_options_;
+  double carried_step_ = 0.0;  // the last jacobians() call's proposed step (0: none yet)
   Eigen::VectorXd u_, x_, z_, xdot_;
   Eigen::MatrixXd Fx_, Fu_;
 };

@@ -16,8 +16,9 @@
 // torque's integral to first order, x(t_k + h) = x(t_k) + int Phi(t_k + h, s) B u(s) ds, so the
 // mean reproduces the planned end state up to O(h^2) of the torque's variation, while the sample
 // at the period's start lags the plan by half a period, an O(h) error in every period that the
-// feedback must then fight (measured on SU-1 at 100 Hz: the nominal plant under the sampled hold
-// ends tens of times farther from the plan than under the mean; tests/control/test_tvlqr.cpp).
+// feedback must then fight (measured on SU-1 at 100 Hz: one period of the planning model from
+// x_ref,k ends at most 0.11 from x_ref,k+1 under the sampled hold and 0.009 under the mean, which is
+// the transcription's own local error; tests/control/test_tvlqr.cpp).
 //
 // Beyond the trajectory's end T the reference is its final state held at rest with u_hold (for the
 // arm: the holding torque of the planning model at the final pose, control/include/armopt/control/
