@@ -118,3 +118,67 @@ void BM_LqrDesignDiscrete(benchmark::State& state) {
 BENCHMARK(BM_LqrDesignDiscrete);
 
 }  // namespace
+
+// ---- Tracking SU-1 (examples/problems/swing_up.json, solved once on first use, a few seconds) ----
+//   build/release/bench/armopt_bench --benchmark_filter='Tvlqr|ClosedLoop' --benchmark_repetitions=5
+//       --benchmark_report_aggregates_only=true
+#include "armopt/arm_optimal_control/optimize.hpp"
+#include "armopt/control/closed_loop.hpp"
+#include "armopt/control/controller.hpp"
+#include "armopt/control/tvlqr.hpp"
+
+#include <memory>
+#include <string>
+
+namespace {
+
+std::shared_ptr<const TrackingReference> su1Reference() {
+  static const std::shared_ptr<const TrackingReference> ref = [] {
+    const auto problem =
+        armopt::arm_optimal_control::loadProblem(std::string(ARMOPT_SOURCE_DIR) + "/examples/problems/swing_up.json");
+    const auto report = armopt::arm_optimal_control::optimize(problem);
+    return std::make_shared<const TrackingReference>(armReference(problem, report.result.trajectory));
+  }();
+  return ref;
+}
+
+// The whole TVLQR design along SU-1 at 100 Hz (300 periods): the period maps with their
+// variational equations (DOPRI5, rtol 1e-11, Jet Jacobians), the hold's discrete LQR, the
+// backward Riccati recursion.
+void BM_TvlqrDesignSU1(benchmark::State& state) {
+  const auto ref = su1Reference();
+  Tvlqr g;
+  for (auto _ : state) {
+    g = designTvlqr(*ref);
+    benchmark::DoNotOptimize(g.K.data());
+  }
+  state.counters["periods"] = g.ticks();
+  state.counters["evaluations"] = static_cast<double>(g.integrator_evaluations);
+}
+BENCHMARK(BM_TvlqrDesignSU1)->Unit(benchmark::kMillisecond);
+
+// One closed-loop run of SU-1 (3 s of trajectory + 1 s hold) under TVLQR on a plant 12 % heavier
+// with 1.5 times the friction, sensor noise and one period of delay; the counter
+// `s_per_simulated_s` is the wall time per simulated second.
+void BM_ClosedLoopSecondSU1(benchmark::State& state) {
+  const auto ref = su1Reference();
+  auto c = makeTvlqrController(ref);
+  dyn::Model plant = *ref->model();
+  for (auto& link : plant.links) link.density *= 1.12;
+  for (double& k : plant.friction) k *= 1.5;
+  ClosedLoopOptions o;
+  o.sigma_q = 1e-3;
+  o.sigma_qd = 1e-2;
+  o.delay = 1;
+  double simulated = 0.0, final_error = 0.0;
+  for (auto _ : state) {
+    const ClosedLoopResult r = simulateClosedLoop(plant, *ref, *c, o);
+    simulated += r.duration + r.hold;
+    final_error = r.final_error;
+  }
+  state.counters["s_per_simulated_s"] = benchmark::Counter(simulated, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["final_error"] = final_error;
+}
+BENCHMARK(BM_ClosedLoopSecondSU1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
