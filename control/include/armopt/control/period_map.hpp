@@ -15,7 +15,7 @@
 // differentiable step's Jet method (dynamics/include/armopt/dynamics/step.hpp). Unlike the
 // Jacobians of one RK4 step of length h, A and B are then those of the true flow to the
 // integration tolerance (rtol 1e-11 by default), and agree with central differences of the map
-// itself to ~1e-9 (tests/control/test_tvlqr_period_map.cpp). For a linear system they are the exact
+// itself to ~1e-10 (tests/control/test_tvlqr_period_map.cpp). For a linear system they are the exact
 // zero-order hold expm([A B; 0 0] h) of control/include/armopt/control/lqr.hpp.
 //
 // The map object holds its workspaces: after construction, map() and jacobians() allocate nothing
