@@ -6,7 +6,7 @@ add_library(armopt_app STATIC src/command.cpp src/plot.cpp)
 add_library(armopt::app ALIAS armopt_app)
 target_include_directories(armopt_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(armopt_app
-  PUBLIC armopt::arm_optimal_control armopt::identification armopt::dynamics armopt::core CLI11::CLI11
+  PUBLIC armopt::arm_optimal_control armopt::identification armopt::control armopt::dynamics armopt::core CLI11::CLI11
          nlohmann_json::nlohmann_json
   PRIVATE armopt_warnings)
 

@@ -52,21 +52,11 @@ if(ARMOPT_BUILD_APPS)
   endif()
 endif()
 
-# The no-allocation proof compiles the dynamics sources itself, with EIGEN_RUNTIME_NO_MALLOC and
-# Eigen's assertions turned into exceptions, so the check is armed inside the library code too.
-add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp
-  ${PROJECT_SOURCE_DIR}/dynamics/src/model.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/io.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/integrators.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/json_reader.cpp
-  ${PROJECT_SOURCE_DIR}/dynamics/src/step.cpp)
-target_include_directories(armopt_nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/dynamics/include
-  ${PROJECT_SOURCE_DIR}/core/include)
-target_link_libraries(armopt_nomalloc_tests PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json Ceres::ceres
-  GTest::gtest GTest::gtest_main)
-target_compile_definitions(armopt_nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-target_compile_options(armopt_nomalloc_tests PRIVATE
-  -include ${CMAKE_CURRENT_SOURCE_DIR}/nomalloc/eigen_assert_throws.hpp)
+# The no-allocation proof links the library as built; it counts every heap allocation by
+# interposing malloc (tests/nomalloc/test_no_malloc.cpp says how).
+add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp)
+target_link_libraries(armopt_nomalloc_tests PRIVATE armopt::dynamics armopt::core GTest::gtest GTest::gtest_main
+  armopt_warnings)
 gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)
 
 # The installed package, used as a user would (tests/install/install_and_build_examples.cmake).

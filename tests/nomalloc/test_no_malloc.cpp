@@ -1,9 +1,16 @@
-// Proves that the differentiable step allocates nothing per call, two ways:
-// - EIGEN_RUNTIME_NO_MALLOC with Eigen's check turned into an exception (this executable compiles
-//   the dynamics sources itself, with the macro and with assertions on, so the check is active
-//   inside the library code too);
-// - a counting global operator new, which sees what Eigen's check cannot: allocations through
-//   new (std containers, strings, exceptions); Eigen itself allocates with malloc.
+// Proves that the differentiable step, the dynamics algorithms and the integrators allocate
+// nothing per call, in the library exactly as it is built and installed (this executable links
+// armopt::dynamics; nothing is recompiled with other flags).
+//
+// The count sits under every allocator: this executable defines malloc, calloc, realloc and free
+// (ELF symbol interposition: the definitions of the executable take precedence over the C
+// library's for every shared object and static library in the process, which is how glibc's
+// manual says malloc may be replaced, "Replacing malloc"), forwarding to glibc's own entry points
+// __libc_malloc and friends. Eigen's heap matrices (aligned_malloc -> malloc), operator new
+// (libstdc++ -> malloc: std containers, strings, exceptions) and any C code all pass through it,
+// so one counter sees what EIGEN_RUNTIME_NO_MALLOC and a counting operator new each see only in
+// part. posix_memalign and aligned_alloc are counted too (Eigen uses them where malloc's
+// alignment is too small).
 #include "armopt/core/integrators.hpp"
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
@@ -13,39 +20,72 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstddef>
 #include <cstdlib>
-#include <new>
+#include <string>
+#include <vector>
+
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void __libc_free(void*);
+}
 
 namespace {
+// Counted only while armed, so that gtest's own bookkeeping outside the measured region is free to
+// allocate; relaxed order suffices (the measured code runs on the test's thread).
+std::atomic<bool> g_counting{false};
 std::atomic<long> g_allocations{0};
+inline void noteAllocation() {
+  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
+}  // namespace
 
-void* operator new(std::size_t size) {
-  ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
+extern "C" {
+void* malloc(std::size_t size) {
+  noteAllocation();
+  return __libc_malloc(size);
 }
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void* calloc(std::size_t count, std::size_t size) {
+  noteAllocation();
+  return __libc_calloc(count, size);
+}
+void* realloc(void* p, std::size_t size) {
+  noteAllocation();
+  return __libc_realloc(p, size);
+}
+void free(void* p) { __libc_free(p); }
+int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
+  noteAllocation();
+  void* p = __libc_memalign(alignment, size);
+  if (p == nullptr) return ENOMEM;
+  *out = p;
+  return 0;
+}
+void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  noteAllocation();
+  return __libc_memalign(alignment, size);
+}
+}
 
 namespace armopt::dynamics {
 namespace {
 
-// Runs `f` with Eigen's allocation check armed and counts allocations of any kind.
+// Runs `f` and returns the number of heap allocations it made, of any kind.
 template <class F>
 long allocationsDuring(F&& f) {
   const long before = g_allocations.load();
-  Eigen::internal::set_is_malloc_allowed(false);
+  g_counting = true;
   try {
     f();
   } catch (...) {
-    Eigen::internal::set_is_malloc_allowed(true);
+    g_counting = false;
     throw;
   }
-  Eigen::internal::set_is_malloc_allowed(true);
+  g_counting = false;
   return g_allocations.load() - before;
 }
 
@@ -102,18 +142,30 @@ TEST(NoMallocAlgorithms, ReducedAndConstraintPathsAllocateNothing) {
   EXPECT_EQ(count, 0);
 }
 
-TEST(NoMallocAlgorithms, TheCheckIsArmed) {
-  // An Eigen allocation with the check armed must be caught, or the tests above prove nothing.
-  EXPECT_THROW(allocationsDuring([] {
-                 Eigen::VectorXd v(100);
-                 v.setZero();
-               }),
-               std::runtime_error);
+TEST(NoMallocAlgorithms, TheCountSeesEveryAllocator) {
+  // Each kind of allocation must be counted, or the zeros above prove nothing. The volatile sink
+  // keeps the optimizer from eliding the allocations it can see through.
+  volatile double sink = 0.0;
+  EXPECT_EQ(allocationsDuring([&] {
+              Eigen::VectorXd v = Eigen::VectorXd::Constant(100, 1.0);  // Eigen: aligned_malloc
+              sink = sink + v.sum();
+            }),
+            1);
+  EXPECT_EQ(allocationsDuring([&] {
+              std::vector<double> w(100, 1.0);  // operator new
+              sink = sink + w[50];
+            }),
+            1);
+  EXPECT_GE(allocationsDuring([&] {
+              std::string s(200, 'x');  // beyond the small-string buffer
+              sink = sink + s.size();
+            }),
+            1);
+  EXPECT_EQ(allocationsDuring([] {}), 0);
 }
 
-}  // namespace
-// After construction, stepping allocates nothing: Eigen's allocator is switched off while the
-// integrators run the arm's dynamics (aba, itself allocation-free) with outputs and breakpoints.
+// After construction, stepping allocates nothing: the integrators run the arm's dynamics (aba,
+// itself allocation-free) with outputs and breakpoints.
 TEST(NoMallocIntegrators, Dopri5AndRk4AllocateNothingWhileStepping) {
   armopt::dynamics::Model model = armopt::dynamics::defaultArm();
   armopt::dynamics::Data data(model);
@@ -130,12 +182,14 @@ TEST(NoMallocIntegrators, Dopri5AndRk4AllocateNothingWhileStepping) {
   const std::vector<double> outs{0.1, 0.25, 0.5, 0.9};
   const std::vector<double> bps{0.5};
   double sum = 0.0;
-  Eigen::internal::set_is_malloc_allowed(false);
-  solver.integrate(rhs, 0.0, 1.0, x, outs, [&](double, const Eigen::VectorXd& y) { sum += y[0]; }, bps);
-  rk.integrate(rhs, 1.0, 1.5, 50, x);
-  Eigen::internal::set_is_malloc_allowed(true);
+  const long count = allocationsDuring([&] {
+    solver.integrate(rhs, 0.0, 1.0, x, outs, [&](double, const Eigen::VectorXd& y) { sum += y[0]; }, bps);
+    rk.integrate(rhs, 1.0, 1.5, 50, x);
+  });
+  EXPECT_EQ(count, 0);
   EXPECT_TRUE(x.allFinite());
   EXPECT_TRUE(std::isfinite(sum));
 }
 
+}  // namespace
 }  // namespace armopt::dynamics

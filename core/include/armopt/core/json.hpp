@@ -19,3 +19,14 @@ inline nlohmann::json jsonArray(const Eigen::Ref<const Eigen::VectorXd>& v) {
 }
 
 }  // namespace armopt::core
+
+namespace armopt::core {
+
+// A matrix as an array of rows.
+inline nlohmann::json jsonMatrix(const Eigen::Ref<const Eigen::MatrixXd>& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) rows.push_back(jsonArray(m.row(r).transpose()));
+  return rows;
+}
+
+}  // namespace armopt::core
