@@ -13,6 +13,8 @@ add_library(armopt_control
   src/tvlqr.cpp
   src/controllers.cpp
   src/closed_loop.cpp
+  src/plant_distribution.cpp
+  src/monte_carlo.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
 set_target_properties(armopt_control PROPERTIES EXPORT_NAME control)
@@ -20,8 +22,9 @@ target_include_directories(armopt_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_compile_features(armopt_control PUBLIC cxx_std_20)
-# std::thread for the region-of-attraction sampling. The arm layer (PUBLIC): the tracking reference
-# is built from its problems and trajectories, and its headers appear in control's.
+# std::thread for the region-of-attraction sampling and the Monte Carlo batch. The arm layer
+# (PUBLIC): the tracking reference is built from its problems and trajectories, and its headers
+# appear in control's.
 find_package(Threads REQUIRED)
 target_link_libraries(armopt_control
   PUBLIC armopt::dynamics armopt::arm_optimal_control armopt::core Eigen3::Eigen nlohmann_json::nlohmann_json
