@@ -1,0 +1,57 @@
+# Python bindings: the package `armopt` (python/armopt/__init__.py and the compiled _armopt) in
+# ${CMAKE_BINARY_DIR}/python/armopt, importable with PYTHONPATH=<build dir>/python, installed to
+# <prefix>/lib/python3/dist-packages/armopt (where Debian's python3 looks).
+#
+# The interpreter: Debian's /usr/bin/python3, which has python3-numpy, unless Python3_EXECUTABLE is
+# given. A python3 found first on PATH (pyenv, a virtualenv) often lacks NumPy or is another
+# version than python3-dev's headers, so PATH is not searched by default.
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter of the armopt bindings")
+endif()
+find_package(Python3 COMPONENTS Interpreter Development.Module NumPy)
+if(NOT Python3_FOUND OR NOT Python3_NumPy_FOUND)
+  message(FATAL_ERROR "ARMOPT_BUILD_PYTHON is ON but no Python 3 with its headers and NumPy was found "
+                      "(interpreter: '${Python3_EXECUTABLE}'): install the Debian packages python3-dev and "
+                      "python3-numpy (scripts/install-deps), pass -DPython3_EXECUTABLE=..., or configure with "
+                      "-DARMOPT_BUILD_PYTHON=OFF")
+endif()
+# Debian's pybind11 (pybind11-dev) uses the Python3 found above (FindPython mode).
+find_package(pybind11 2.6 CONFIG QUIET)
+if(NOT pybind11_FOUND)
+  message(FATAL_ERROR "ARMOPT_BUILD_PYTHON is ON but pybind11 was not found: install the Debian package "
+                      "pybind11-dev (scripts/install-deps), or configure with -DARMOPT_BUILD_PYTHON=OFF")
+endif()
+message(STATUS "armopt Python bindings: ${Python3_EXECUTABLE} (${Python3_VERSION}), pybind11 ${pybind11_VERSION}")
+
+set(ARMOPT_PYTHON_DIR ${CMAKE_CURRENT_BINARY_DIR}/armopt)
+# NO_EXTRAS: no link-time optimization (it would re-optimize the whole module at every link for no
+# measurable gain: the work is in the C++ libraries); symbols hidden as pybind11 requires.
+pybind11_add_module(armopt_python MODULE NO_EXTRAS
+  src/module.cpp
+  src/dynamics.cpp
+  src/planning.cpp
+  src/control.cpp
+)
+set_target_properties(armopt_python PROPERTIES
+  OUTPUT_NAME _armopt
+  LIBRARY_OUTPUT_DIRECTORY ${ARMOPT_PYTHON_DIR}
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_link_libraries(armopt_python PRIVATE
+  armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
+
+# The pure-Python part, copied beside the module (re-copied whenever a file changes).
+set(armopt_python_files armopt/__init__.py armopt/__init__.pyi armopt/_armopt.pyi armopt/py.typed)
+foreach(f ${armopt_python_files})
+  configure_file(${f} ${CMAKE_CURRENT_BINARY_DIR}/${f} COPYONLY)
+endforeach()
+
+# cmake --install: <prefix>/lib/python3/dist-packages/armopt, nothing outside the prefix.
+set(ARMOPT_PYTHON_INSTALL_DIR lib/python3/dist-packages/armopt CACHE STRING
+    "Where the armopt Python package is installed, relative to the prefix")
+install(TARGETS armopt_python LIBRARY DESTINATION ${ARMOPT_PYTHON_INSTALL_DIR})
+install(FILES ${armopt_python_files} DESTINATION ${ARMOPT_PYTHON_INSTALL_DIR})
+
+if(ARMOPT_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,81 @@
+"""armopt: dynamics, trajectory optimization, identification and control of serial robot arms.
+
+The C++ libraries of armopt, from NumPy. Units are SI throughout (m, kg, kg/m^3, s, rad, rad/s,
+N, N m); x = (q, qd) is the state and u the joint torques; links and joints are counted from 0.
+
+Dynamics (armopt::dynamics)
+    Model.load(path), Model.from_json(text or dict), Model.default_arm(), model.to_json(),
+    model.nq, model.densities, model.friction, model.with_parameters(densities=, friction=)
+    forward_dynamics(model, q, qd, u) -> qdd                 articulated-body algorithm
+    constraint_dynamics(model, q, qd, u) -> .qdd, .f (nq x 3), .r (nq x 2)   with joint loads
+    inverse_dynamics(model, q, qd, qdd) -> u, mass_matrix(model, q), energy(model, q, qd)
+    forward_kinematics(model, q, qd=None), body_point(model, q, link, point)
+    DifferentiableStep(model, method="jet"): .f, .jacobian, .parameter_jacobian, .step,
+        .step_jacobian(x, u, h, parameters=False), .parameters
+    simulate(model, x0, duration, rate, inputs=None | table | callable, ...) -> SimulationLog
+Trajectory optimization (armopt::arm_optimal_control)
+    optimize(problem path | JSON text | dict, starts=1, seed=0, ipopt={...}) -> OptimizeResult
+Identification (armopt::identification)
+    identify(model, log path | SimulationLog | dict, fit=..., loss=...) -> Fit
+    design_excitation(model, duration=10, rate=100, ...) -> Excitation
+Control (armopt::control)
+    lqr(model, x, q=, r=, dt=, bounds_u=, roa=) -> LqrDesign
+    linear_quadratic_regulator(A, B, Q, R), discrete_time_linear_quadratic_regulator(A, B, Q, R)
+    tracking_reference(optimize_result, rate=100), design_tvlqr(reference, Q=, R=, Qf=)
+    track(plant, reference, controller="tvlqr" | "lqr" | "pd" | "open-loop" | Tvlqr | callable)
+    PlantDistribution.from_spread / .from_fit, monte_carlo(distribution, reference, ...)
+
+Arguments: vectors are 1-D float64 arrays (lists are converted; float64 C-contiguous arrays are
+used in place), matrices 2-D. A wrong shape or a NaN raises ValueError naming the argument and
+the expected shape, a value that is not numbers TypeError; the library's refusals
+(std::invalid_argument) raise ValueError with its message, an integration that cannot finish
+IntegrationError (a RuntimeError). A solver that fails is not an exception: optimize returns
+success == False.
+
+Threads: the GIL is released in simulate, optimize, identify, design_excitation, lqr,
+design_tvlqr, track and monte_carlo, so they run in parallel from Python threads, each call on its
+own workspace. Two exceptions: optimize calls serialise on a lock (Ipopt with Debian's
+sequential MUMPS is not thread-safe), and a DifferentiableStep object holds its own workspace:
+use one per thread. optimize's parallel starts fork processes; from Python threads=1 is the
+default (forking a multithreaded interpreter is risky), ask for more with threads=.
+"""
+from ._armopt import (  # noqa: F401
+    ConstraintDynamics,
+    ClosedLoopLog,
+    ClosedLoopResult,
+    DifferentiableStep,
+    Energy,
+    Excitation,
+    Fit,
+    IntegrationError,
+    Kinematics,
+    LqrDesign,
+    Model,
+    MonteCarloResult,
+    OptimizeResult,
+    PlantDistribution,
+    SimulationLog,
+    TrackingReference,
+    Tvlqr,
+    body_point,
+    constraint_dynamics,
+    design_excitation,
+    design_tvlqr,
+    discrete_time_linear_quadratic_regulator,
+    energy,
+    forward_dynamics,
+    forward_kinematics,
+    identify,
+    inverse_dynamics,
+    linear_quadratic_regulator,
+    lqr,
+    mass_matrix,
+    monte_carlo,
+    optimize,
+    sample_times,
+    simulate,
+    track,
+    tracking_reference,
+)
+
+__version__ = "0.1.0"

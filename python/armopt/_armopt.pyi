@@ -1,0 +1,303 @@
+# Type stubs of the compiled module (python/src/*.cpp); docstrings are on the objects themselves.
+import os
+from typing import Callable, Iterator, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = Union[npt.ArrayLike, Sequence[float]]
+Path = Union[str, os.PathLike]
+Vector = npt.NDArray[np.float64]
+
+class IntegrationError(RuntimeError): ...
+
+class Model:
+    @staticmethod
+    def load(path: Path) -> Model: ...
+    @staticmethod
+    def from_json(text: Union[str, dict]) -> Model: ...
+    @staticmethod
+    def default_arm() -> Model: ...
+    def to_json(self) -> str: ...
+    def to_dict(self) -> dict: ...
+    def save(self, path: Path) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def nq(self) -> int: ...
+    @property
+    def nx(self) -> int: ...
+    @property
+    def gravity(self) -> float: ...
+    @property
+    def densities(self) -> Vector: ...
+    @property
+    def masses(self) -> Vector: ...
+    @property
+    def friction(self) -> Vector: ...
+    def with_parameters(self, densities: Optional[ArrayLike] = None,
+                        friction: Optional[Union[float, ArrayLike]] = None) -> Model: ...
+
+class ConstraintDynamics:
+    qdd: Vector
+    f: Vector
+    r: Vector
+
+class Energy:
+    kinetic: float
+    potential: float
+    total: float
+    def __iter__(self) -> Iterator[float]: ...
+    def __float__(self) -> float: ...
+
+class Kinematics:
+    rotations: Vector
+    positions: Vector
+    joint_positions: Vector
+    angular_velocities: Optional[Vector]
+    velocities: Optional[Vector]
+
+def forward_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, u: ArrayLike) -> Vector: ...
+def constraint_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, u: ArrayLike) -> ConstraintDynamics: ...
+def inverse_dynamics(model: Model, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike) -> Vector: ...
+def mass_matrix(model: Model, q: ArrayLike) -> Vector: ...
+def energy(model: Model, q: ArrayLike, qd: ArrayLike) -> Energy: ...
+def forward_kinematics(model: Model, q: ArrayLike, qd: Optional[ArrayLike] = None) -> Kinematics: ...
+def body_point(model: Model, q: ArrayLike, link: int, point: ArrayLike) -> Vector: ...
+
+class DifferentiableStep:
+    def __init__(self, model: Model, method: str = "jet", path: str = "reduced",
+                 friction_per_joint: bool = False) -> None: ...
+    model: Model
+    method: str
+    nq: int
+    nx: int
+    nu: int
+    np: int
+    parameters: Vector
+    def nominal_parameters(self) -> Vector: ...
+    def f(self, x: ArrayLike, u: ArrayLike) -> Vector: ...
+    def jacobian(self, x: ArrayLike, u: ArrayLike) -> tuple[Vector, Vector, Vector]: ...
+    def parameter_jacobian(self, x: ArrayLike, u: ArrayLike) -> tuple[Vector, Vector]: ...
+    def step(self, x: ArrayLike, u: ArrayLike, h: float) -> Vector: ...
+    def step_jacobian(self, x: ArrayLike, u: ArrayLike, h: float, parameters: bool = False) -> tuple: ...
+
+class SimulationLog:
+    t: Vector
+    q: Vector
+    qd: Vector
+    u: Vector
+    samples: int
+    joints: int
+    steps: int
+    def __len__(self) -> int: ...
+    def to_csv(self, path: Path) -> None: ...
+
+def simulate(model: Model, x0: ArrayLike, duration: float, rate: float,
+             inputs: Union[None, Path, ArrayLike, tuple, Callable[[float, Vector], ArrayLike], object] = None,
+             rtol: float = 1e-10, noise_q: float = 0.0, noise_qd: float = 0.0, seed: int = 0,
+             integrator: str = "dopri5") -> SimulationLog: ...
+def sample_times(duration: float, rate: float) -> Vector: ...
+
+class OptimizeResult:
+    success: bool
+    status: str
+    cost: float
+    iterations: int
+    local_error: float
+    tolerance_met: bool
+    solve_seconds: float
+    duration: float
+    t: Vector
+    q: Vector
+    qd: Vector
+    u: Vector
+    node: list[int]
+    summary: dict
+    warnings: list[str]
+    def report(self) -> str: ...
+    def to_csv(self, path: Path, duals: bool = True) -> None: ...
+    def write_summary(self, path: Path) -> None: ...
+
+def optimize(problem: Union[Path, str, dict], starts: int = 1, seed: int = 0, threads: int = 1,
+             ipopt: Optional[dict] = None, guess: Optional[Path] = None, max_refinements: int = 8,
+             print_level: int = 0) -> OptimizeResult: ...
+
+class Fit:
+    parameters: list[str]
+    estimate: Vector
+    std: Vector
+    covariance: Vector
+    correlation: Vector
+    densities: Vector
+    density_std: Vector
+    friction: Vector
+    friction_std: Vector
+    initial_state: Vector
+    initial_state_std: Vector
+    warnings: list[str]
+    rms_residual: float
+    sigma_q: float
+    sigma_qd: float
+    iterations: int
+    converged: bool
+    solve_seconds: float
+    model: Model
+    json: dict
+    def report(self) -> str: ...
+    def to_json(self, path: Path) -> None: ...
+
+def identify(model: Model, log: Union[Path, SimulationLog, dict, object], fit: str = "friction,densities",
+             loss: str = "squared", sigma_q: Optional[float] = None, sigma_qd: Optional[float] = None,
+             columns: Optional[str] = None, threads: int = 1) -> Fit: ...
+
+class Excitation:
+    t: Vector
+    u: Vector
+    baseline_u: Vector
+    parameters: list[str]
+    predicted_std: Vector
+    baseline_std: Vector
+    model_value: Vector
+    log_det: float
+    baseline_log_det: float
+    max_velocity_ratio: float
+    feasible: bool
+    evaluations: int
+    solve_seconds: float
+    def to_csv(self, path: Path) -> None: ...
+
+def design_excitation(model: Model, duration: float = 10.0, rate: float = 100.0,
+                      bounds_u: Union[None, float, ArrayLike] = None, bounds_qd: Union[None, float, ArrayLike] = None,
+                      x0: Optional[ArrayLike] = None, harmonics: int = 3, base_frequency: float = 0.0,
+                      starts: int = 4, max_evaluations: int = 250, max_seconds: float = 0.0, criterion: str = "d",
+                      sigma_q: float = 1e-3, sigma_qd: float = 0.0, fit: str = "friction,densities",
+                      seed: int = 0) -> Excitation: ...
+
+def linear_quadratic_regulator(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike) -> tuple[Vector, Vector]: ...
+def discrete_time_linear_quadratic_regulator(A: ArrayLike, B: ArrayLike, Q: ArrayLike,
+                                             R: ArrayLike) -> tuple[Vector, Vector]: ...
+
+class LqrDesign:
+    K: Vector
+    S: Vector
+    A: Vector
+    B: Vector
+    A_d: Vector
+    B_d: Vector
+    x: Vector
+    u: Vector
+    Q: Vector
+    R: Vector
+    dt: Optional[float]
+    closed_loop_eigenvalues: npt.NDArray[np.complex128]
+    riccati_residual: float
+    json: dict
+    region_of_attraction: Optional[dict]
+    def report(self) -> str: ...
+    def control(self, x: ArrayLike) -> Vector: ...
+
+def lqr(model: Model, x: ArrayLike, q: Union[None, float, ArrayLike] = None, r: Union[None, float, ArrayLike] = None,
+        u: Optional[ArrayLike] = None, dt: Optional[float] = None, bounds_u: Union[None, float, ArrayLike] = None,
+        roa: int = 0, seed: int = 1, threads: int = 0) -> LqrDesign: ...
+
+class TrackingReference:
+    rate: float
+    period: float
+    duration: float
+    ticks: int
+    x_ref: Vector
+    u_ff: Vector
+    final_state: Vector
+    hold_torque: Vector
+    def control(self, t: float) -> Vector: ...
+
+def tracking_reference(plan: Union[OptimizeResult, Path], trajectory: Optional[Path] = None,
+                       rate: float = 100.0) -> TrackingReference: ...
+
+class Tvlqr:
+    period: float
+    t: Vector
+    x_ref: Vector
+    u_ff: Vector
+    K: Vector
+    S: Vector
+    A: Vector
+    B: Vector
+    hold_defect: Vector
+    Q: Vector
+    R: Vector
+    Qf: Vector
+    hold_K: Vector
+    design_seconds: float
+    json: dict
+    def to_csv(self, path: Path) -> None: ...
+    def to_json(self, path: Path) -> None: ...
+
+def design_tvlqr(reference: TrackingReference, Q: Optional[ArrayLike] = None, R: Optional[ArrayLike] = None,
+                 Qf: Optional[ArrayLike] = None) -> Tvlqr: ...
+
+class ClosedLoopLog:
+    t: Vector
+    q: Vector
+    qd: Vector
+    u: Vector
+    q_ref: Vector
+    qd_ref: Vector
+    u_ff: Vector
+    q_meas: Vector
+    qd_meas: Vector
+    def to_csv(self, path: Path) -> None: ...
+
+class ClosedLoopResult:
+    controller: str
+    log: ClosedLoopLog
+    trajectory_end_error: float
+    final_error: float
+    final_error_qd: float
+    max_tracking_error: float
+    saturated_fraction: float
+    effort: float
+    success: bool
+    peak_joint_force: Vector
+    peak_joint_torque: Vector
+    seconds: float
+    summary: dict
+    def to_csv(self, path: Path) -> None: ...
+    def write_summary(self, path: Path) -> None: ...
+
+Controller = Union[str, Tvlqr, Callable[[float, Vector], ArrayLike]]
+
+def track(plant: Model, reference: TrackingReference, controller: Controller = "tvlqr",
+          Q: Optional[ArrayLike] = None, R: Optional[ArrayLike] = None, kp: Optional[ArrayLike] = None,
+          kd: Optional[ArrayLike] = None, hold: float = 1.0, sigma_q: float = 0.0, sigma_qd: float = 0.0,
+          seed: int = 0, delay: int = 0, success_tolerance: float = 0.02,
+          initial_state: Optional[ArrayLike] = None) -> ClosedLoopResult: ...
+
+class PlantDistribution:
+    @staticmethod
+    def from_spread(model: Model, density: float = 0.05, friction: float = 0.2) -> PlantDistribution: ...
+    @staticmethod
+    def from_fit(model: Model, fit: Union[Fit, dict, Path]) -> PlantDistribution: ...
+    names: list[str]
+    mean: Vector
+    covariance: Vector
+    notes: list[str]
+    def plant(self, p: ArrayLike) -> Model: ...
+
+class MonteCarloResult:
+    names: list[str]
+    successes: int
+    success_rate: float
+    worst: int
+    seconds: float
+    parameters: Vector
+    final_error: Vector
+    success: list[bool]
+    json: dict
+
+def monte_carlo(distribution: PlantDistribution, reference: TrackingReference, controller: Controller = "tvlqr",
+                plants: int = 100, seed: int = 0, threads: int = 0, Q: Optional[ArrayLike] = None,
+                R: Optional[ArrayLike] = None, kp: Optional[ArrayLike] = None, kd: Optional[ArrayLike] = None,
+                hold: float = 1.0, sigma_q: float = 0.0, sigma_qd: float = 0.0, delay: int = 0,
+                success_tolerance: float = 0.02) -> MonteCarloResult: ...

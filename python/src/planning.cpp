@@ -1,0 +1,357 @@
+// Bindings of trajectory optimization (optimal_control/arm/include/armopt/arm_optimal_control/
+// optimize.hpp) and identification (identification/include/armopt/identification/estimator.hpp,
+// fit_file.hpp, excite.hpp): optimize, identify, design_excitation.
+#include "common.hpp"
+
+#include <glog/logging.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <mutex>
+
+#include "armopt/arm_optimal_control/optimize.hpp"
+#include "armopt/arm_optimal_control/problem_file.hpp"
+#include "armopt/arm_optimal_control/trajectory_file.hpp"
+#include "armopt/core/io.hpp"
+#include "armopt/core/json_reader.hpp"
+#include "armopt/dynamics/simulate.hpp"
+#include "armopt/identification/estimator.hpp"
+#include "armopt/identification/excite.hpp"
+#include "armopt/identification/fit_file.hpp"
+#include "armopt/identification/log.hpp"
+#include "results.hpp"
+
+namespace armopt::python {
+
+namespace {
+
+namespace aoc = armopt::arm_optimal_control;
+namespace ai = armopt::identification;
+
+// Ipopt with Debian's sequential MUMPS keeps global state: one solve at a time per process.
+std::mutex& optimizeLock() {
+  static std::mutex m;
+  return m;
+}
+
+// A problem argument: a dict (relative paths against the current directory), JSON text (the same),
+// or a path to a problem file (relative paths against its directory).
+aoc::ArmProblem problemArgument(py::handle problem) {
+  if (py::isinstance<py::dict>(problem))
+    return aoc::problemFromJson(core::parseJsonText(pythonToJsonText(problem), "problem"), "problem",
+                                std::filesystem::current_path().string());
+  if (py::isinstance<py::str>(problem)) {
+    const std::string s = py::cast<std::string>(problem);
+    const auto first = s.find_first_not_of(" \t\r\n");
+    if (first != std::string::npos && s[first] == '{')
+      return aoc::problemFromJson(core::parseJsonText(s, "problem"), "problem",
+                                  std::filesystem::current_path().string());
+  }
+  if (!isPathLike(problem))
+    throw py::type_error("problem: expected a dict, JSON text or a path to a problem file, got " +
+                         std::string(py::str(py::type::handle_of(problem).attr("__name__"))));
+  return aoc::loadProblem(pathArgument(problem, "problem"));
+}
+
+// Ipopt options from Python values: text as is, bool as yes/no, numbers in round-trip form.
+std::vector<std::pair<std::string, std::string>> ipoptOptions(py::handle ipopt) {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (ipopt.is_none()) return out;
+  if (!py::isinstance<py::dict>(ipopt)) throw py::type_error("ipopt: expected a dict of option: value");
+  for (auto [k, v] : py::reinterpret_borrow<py::dict>(ipopt)) {
+    std::string value;
+    if (py::isinstance<py::bool_>(v))
+      value = v.cast<bool>() ? "yes" : "no";
+    else if (py::isinstance<py::int_>(v))
+      value = py::str(v);
+    else if (py::isinstance<py::float_>(v))
+      value = core::formatNumber(v.cast<double>());
+    else if (py::isinstance<py::str>(v))
+      value = v.cast<std::string>();
+    else
+      throw py::type_error("ipopt[" + std::string(py::str(k)) + "]: expected a str, int, float or bool");
+    out.emplace_back(py::str(k), value);
+  }
+  return out;
+}
+
+ai::Log logArgument(py::handle log, int n, py::handle columns) {
+  core::CsvOptions csv;
+  if (!columns.is_none()) csv.columns = core::parseColumnMap(py::cast<std::string>(columns));
+  if (isPathLike(log)) return ai::readLog(pathArgument(log, "log"), n, csv);
+  if (py::isinstance<dynamics::SimulationLog>(log)) return ai::logFromSimulation(log.cast<const dynamics::SimulationLog&>());
+  // Anything with t, q, u (and optionally qd) arrays: a dict or an object.
+  auto get = [&](const char* key) -> py::object {
+    if (py::isinstance<py::dict>(log)) {
+      const auto d = py::reinterpret_borrow<py::dict>(log);
+      return d.contains(key) ? py::object(d[key]) : py::object(py::none());
+    }
+    return py::hasattr(log, key) ? py::object(log.attr(key)) : py::object(py::none());
+  };
+  if (get("t").is_none() || get("q").is_none() || get("u").is_none())
+    throw py::type_error("log: expected a CSV path, a SimulationLog, or a dict/object with t, q, u (and qd) arrays");
+  ai::Log l;
+  l.source = "log";
+  const Vec t(get("t"), "log.t");
+  l.t = t.vector();
+  l.q = Mat(get("q"), "log.q", t.size(), n).matrix();
+  l.u = Mat(get("u"), "log.u", t.size(), n).matrix();
+  if (!get("qd").is_none()) l.qd = Mat(get("qd"), "log.qd", t.size(), n).matrix();
+  else l.qd.resize(t.size(), 0);
+  if (l.samples() < 2) throw py::value_error("log: needs at least two samples");
+  for (int k = 1; k < l.samples(); ++k)
+    if (!(l.t[k] > l.t[k - 1])) throw py::value_error("log.t: times must increase strictly (row " + std::to_string(k) + ")");
+  return l;
+}
+
+Eigen::MatrixXd boundsArgument(py::handle b, int n, const char* name) {
+  if (b.is_none()) return {};
+  if (py::isinstance<py::float_>(b) || py::isinstance<py::int_>(b)) {
+    const double h = b.cast<double>();
+    if (!(h > 0.0) || !std::isfinite(h)) throw py::value_error(std::string(name) + ": a symmetric bound must be > 0");
+    Eigen::MatrixXd m(n, 2);
+    m.col(0).setConstant(-h);
+    m.col(1).setConstant(h);
+    return m;
+  }
+  return Mat(b, name, n, 2).matrix();
+}
+
+}  // namespace
+
+void bindPlanning(py::module_& m) {
+  py::class_<OptimizeResult, std::shared_ptr<OptimizeResult>>(m, "OptimizeResult",
+                                                              "The result of optimize (the summary JSON as .summary).")
+      .def_property_readonly("success", [](const OptimizeResult& r) { return r.report.result.success; },
+                             "The solver succeeded (False: the CLI's exit 3; the last iterate is still here).")
+      .def_property_readonly("status", [](const OptimizeResult& r) { return r.report.result.status; })
+      .def_property_readonly("cost", [](const OptimizeResult& r) { return r.report.result.cost; })
+      .def_property_readonly("iterations", [](const OptimizeResult& r) { return r.report.iterations; },
+                             "Solver iterations over every start and refinement.")
+      .def_property_readonly("local_error", [](const OptimizeResult& r) { return r.report.local_error; },
+                             "Largest max-norm gap between a knot (or midpoint) and the replayed dynamics (rad, rad/s).")
+      .def_property_readonly("tolerance_met", [](const OptimizeResult& r) { return r.report.tolerance_met; })
+      .def_property_readonly("solve_seconds", [](const OptimizeResult& r) { return r.report.solve_seconds; },
+                             "Wall time of the whole optimize (s).")
+      .def_property_readonly("duration", [](const OptimizeResult& r) { return r.report.result.duration; }, "T (s).")
+      .def_property_readonly("t", [](const OptimizeResult& r) { return r.report.result.trajectory.t; }, "Node times (s).")
+      .def_property_readonly(
+          "q", [](const OptimizeResult& r) {
+            const auto& x = r.report.result.trajectory.x;
+            return Eigen::MatrixXd(x.topRows(x.rows() / 2).transpose());
+          }, "nodes x nq angles (rad).")
+      .def_property_readonly(
+          "qd", [](const OptimizeResult& r) {
+            const auto& x = r.report.result.trajectory.x;
+            return Eigen::MatrixXd(x.bottomRows(x.rows() / 2).transpose());
+          }, "nodes x nq velocities (rad/s).")
+      .def_property_readonly(
+          "u", [](const OptimizeResult& r) { return Eigen::MatrixXd(r.report.result.trajectory.u.transpose()); },
+          "nodes x nq torques (N m).")
+      .def_property_readonly("node", [](const OptimizeResult& r) { return r.report.result.trajectory.node; },
+                             "Per node: 0 knot, 1 Hermite-Simpson midpoint.")
+      .def_property_readonly("summary", [](const OptimizeResult& r) { return jsonToPython(aoc::summaryJson(*r.problem, r.report)); },
+                             "The summary JSON of docs/formats.md as a dict.")
+      .def_property_readonly("warnings", [](const OptimizeResult& r) { return aoc::optimizeWarnings(*r.problem, r.report); })
+      .def("report", [](const OptimizeResult& r) { return aoc::optimizeReportText(*r.problem, r.report); },
+           "The text `armopt optimize` prints.")
+      .def(
+          "to_csv",
+          [](const OptimizeResult& r, py::object path, bool duals) {
+            const std::string p = pathArgument(path, "path");
+            const auto& res = r.report.result;
+            if (res.iterate == "none") throw py::value_error("the solver had no iterate of its own: no trajectory to write");
+            aoc::writeTrajectory(p, res.trajectory, r.problem->joints());
+            if (duals && res.lambda.size() == res.constraints && res.constraints > 0)
+              aoc::writeDuals(aoc::dualsPathFor(p), r.report.method, r.report.mesh, res);
+          },
+          py::arg("path"), py::arg("duals") = true,
+          "Writes the trajectory CSV (t, q.., qd.., u.., node) and, with duals (Ipopt), the multipliers beside it "
+          "(PATH.duals.json) as `armopt optimize --out` does.")
+      .def(
+          "write_summary",
+          [](const OptimizeResult& r, py::object path) {
+            core::writeFileAtomically(pathArgument(path, "path"), aoc::summaryJson(*r.problem, r.report).dump(2) + "\n");
+          },
+          py::arg("path"), "Writes the summary JSON as `armopt optimize --summary`.");
+
+  m.def(
+      "optimize",
+      [](py::object problem, int starts, unsigned seed, int threads, py::object ipopt, py::object guess,
+         int max_refinements, int print_level) {
+        auto out = std::make_shared<OptimizeResult>();
+        out->problem = std::make_shared<const aoc::ArmProblem>(problemArgument(problem));
+        aoc::OptimizeOptions o;
+        o.starts = starts;
+        o.seed = seed;
+        o.threads = threads;
+        o.max_refinements = max_refinements;
+        o.print_level = print_level;
+        o.ipopt_options = ipoptOptions(ipopt);
+        optimal_control::Trajectory g;
+        std::optional<aoc::SavedDuals> duals;
+        if (!guess.is_none()) {
+          const std::string gp = pathArgument(guess, "guess");
+          g = aoc::readTrajectory(gp, out->problem->joints());
+          o.guess = &g;
+          if (std::filesystem::exists(aoc::dualsPathFor(gp))) {
+            duals = aoc::readDuals(aoc::dualsPathFor(gp));
+            o.guess_duals = &*duals;
+          }
+        }
+        py::gil_scoped_release release;
+        const std::lock_guard<std::mutex> lock(optimizeLock());
+        out->report = aoc::optimize(*out->problem, o);
+        return out;
+      },
+      py::arg("problem"), py::arg("starts") = 1, py::arg("seed") = 0, py::arg("threads") = 1,
+      py::arg("ipopt") = py::none(), py::arg("guess") = py::none(), py::arg("max_refinements") = 8,
+      py::arg("print_level") = 0,
+      R"(Solves a trajectory optimization problem, as `armopt optimize` (docs/formats.md, "Problem file").
+
+problem: a dict or JSON text in the problem-file format (relative paths against the current
+directory), or a path to a problem file (relative paths against its directory). starts: initial
+guesses tried (the best successful one is kept); threads: starts solved at once, each in a forked
+process (default 1: forking a multithreaded interpreter is risky; 0 = every core); seed: of the
+perturbed starts; ipopt: extra Ipopt options {name: value}; guess: a trajectory CSV to start from
+(its .duals.json beside it is used when it fits). A failed solve returns success == False. The
+GIL is released; calls from several threads run one at a time (Ipopt with sequential MUMPS is not
+thread-safe).)");
+
+  py::class_<FitHandle, std::shared_ptr<FitHandle>>(m, "Fit", "The result of identify (docs/formats.md, \"Fit JSON\").")
+      .def_property_readonly("parameters", [](const FitHandle& f) { return f.fit.parameters; },
+                             "Names of the fitted parameters (density<i> 1-based, friction or friction<i>).")
+      .def_property_readonly("estimate", [](const FitHandle& f) { return f.fit.estimate; },
+                             "Fitted values (kg/m^3, N m s/rad), in the order of parameters.")
+      .def_property_readonly("std", [](const FitHandle& f) { return f.fit.std; }, "Standard errors (NaN: none).")
+      .def_property_readonly("covariance", [](const FitHandle& f) { return f.fit.covariance; })
+      .def_property_readonly("correlation", [](const FitHandle& f) { return f.fit.correlation; })
+      .def_property_readonly("densities", [](const FitHandle& f) { return f.fit.densities; },
+                             "Every link's density (kg/m^3), fitted or the model's.")
+      .def_property_readonly("density_std", [](const FitHandle& f) { return f.fit.density_std; })
+      .def_property_readonly("friction", [](const FitHandle& f) { return f.fit.friction; },
+                             "Friction entries (N m s/rad), fitted or the model's.")
+      .def_property_readonly("friction_std", [](const FitHandle& f) { return f.fit.friction_std; })
+      .def_property_readonly("initial_state", [](const FitHandle& f) { return f.fit.initial_state; })
+      .def_property_readonly("initial_state_std", [](const FitHandle& f) { return f.fit.initial_state_std; })
+      .def_property_readonly("warnings", [](const FitHandle& f) { return f.fit.warnings; })
+      .def_property_readonly("rms_residual", [](const FitHandle& f) { return f.fit.rms_residual; }, "rad.")
+      .def_property_readonly("sigma_q", [](const FitHandle& f) { return f.fit.sigma_q; }, "rad (used).")
+      .def_property_readonly("sigma_qd", [](const FitHandle& f) { return f.fit.sigma_qd; }, "rad/s (used).")
+      .def_property_readonly("iterations", [](const FitHandle& f) { return f.fit.iterations; })
+      .def_property_readonly("converged", [](const FitHandle& f) { return f.fit.converged; })
+      .def_property_readonly("solve_seconds", [](const FitHandle& f) { return f.fit.solve_seconds; })
+      .def_property_readonly("model", [](const FitHandle& f) { return std::make_shared<ModelHandle>(f.fit.model); },
+                             "The model with the fitted values.")
+      .def_property_readonly("json", [](const FitHandle& f) { return jsonToPython(ai::fitToJson(f.fit, f.log, f.context)); },
+                             "The fit JSON as a dict.")
+      .def("report", [](const FitHandle& f) { return ai::fitReport(f.fit, f.log, f.context); },
+           "The table `armopt identify` prints.")
+      .def(
+          "to_json", [](const FitHandle& f, py::object path) { ai::writeFitFile(pathArgument(path, "path"), f.fit, f.log, f.context); },
+          py::arg("path"), "Writes the fit JSON (as `armopt identify --out`), whole or not at all.");
+
+  m.def(
+      "identify",
+      [](const ModelHandle& h, py::object log, const std::string& fit, const std::string& loss, py::object sigma_q,
+         py::object sigma_qd, py::object columns, int threads) {
+        auto out = std::make_shared<FitHandle>();
+        const dynamics::Model& model = *h.model;
+        out->log = logArgument(log, model.nq(), columns);
+        const ai::FitSpec spec = ai::FitSpec::parse(fit, model.nq());
+        ai::EstimatorOptions o;
+        o.loss = ai::lossFromString(loss);
+        o.threads = threads;
+        auto sigma = [](py::handle s, const char* name) {
+          if (s.is_none()) return 0.0;
+          const double v = s.cast<double>();
+          if (!(v > 0.0) || !std::isfinite(v)) throw py::value_error(std::string(name) + ": must be > 0 (or None: estimated)");
+          return v;
+        };
+        o.sigma_q = sigma(sigma_q, "sigma_q");
+        o.sigma_qd = sigma(sigma_qd, "sigma_qd");
+        if (o.sigma_qd > 0 && !out->log.hasVelocities()) throw py::value_error("sigma_qd: the log has no velocities");
+        out->context = ai::FitContext{"", isPathLike(log) ? pathArgument(log, "log") : "", o.loss};
+        FLAGS_minloglevel = google::GLOG_FATAL;  // as `armopt identify`: Ceres' log lines are not the report
+        py::gil_scoped_release release;
+        out->fit = ai::identify(model, out->log, spec, o);
+        return out;
+      },
+      py::arg("model").none(false), py::arg("log"), py::arg("fit") = "friction,densities", py::arg("loss") = "squared",
+      py::arg("sigma_q") = py::none(), py::arg("sigma_qd") = py::none(), py::arg("columns") = py::none(),
+      py::arg("threads") = 1,
+      R"(Estimates densities and friction from a log, as `armopt identify` (output error, Ceres).
+
+log: a CSV path (t, q1..qn, [qd1..qdn,] u1..un; units in the header are converted), a SimulationLog,
+or a dict/object with t (s), q (rad), u (N m) and optionally qd (rad/s) arrays. fit: "friction",
+"friction:per-joint", "densities", "density1,density3", ...; loss: "squared" or "huber"; sigma_q
+(rad), sigma_qd (rad/s): noise levels (None: estimated); columns: "t=time,u1=tau1" to map a lab's
+names. The model gives the start's geometry and the values not fitted. The GIL is released.)");
+
+  py::class_<ai::ExcitationResult>(m, "Excitation", "The result of design_excitation (held torques to apply).")
+      .def_readonly("t", &ai::ExcitationResult::t, "Sample times (s).")
+      .def_readonly("u", &ai::ExcitationResult::u, "samples x nq torques (N m), each held to the next sample.")
+      .def_readonly("baseline_u", &ai::ExcitationResult::baseline_u, "The plain sum-of-sines input.")
+      .def_readonly("parameters", &ai::ExcitationResult::parameters)
+      .def_readonly("predicted_std", &ai::ExcitationResult::predicted_std, "Physical units, initial state unknown.")
+      .def_readonly("baseline_std", &ai::ExcitationResult::baseline_std)
+      .def_readonly("model_value", &ai::ExcitationResult::model_value)
+      .def_readonly("log_det", &ai::ExcitationResult::log_det)
+      .def_readonly("baseline_log_det", &ai::ExcitationResult::baseline_log_det)
+      .def_readonly("max_velocity_ratio", &ai::ExcitationResult::max_velocity_ratio)
+      .def_readonly("feasible", &ai::ExcitationResult::feasible)
+      .def_readonly("evaluations", &ai::ExcitationResult::evaluations)
+      .def_readonly("solve_seconds", &ai::ExcitationResult::solve_seconds)
+      .def(
+          "to_csv",
+          [](const ai::ExcitationResult& e, py::object path) {
+            std::vector<std::string> names{"t"};
+            for (int i = 1; i <= e.u.cols(); ++i) names.push_back("u" + std::to_string(i));
+            Eigen::MatrixXd table(e.t.size(), 1 + e.u.cols());
+            table << e.t, e.u;
+            core::writeCsv(pathArgument(path, "path"), names, table);
+          },
+          py::arg("path"), "Writes the inputs table (t, u1..un) of `armopt excite --out`.");
+
+  m.def(
+      "design_excitation",
+      [](const ModelHandle& h, double duration, double rate, py::object bounds_u, py::object bounds_qd, py::object x0,
+         int harmonics, double base_frequency, int starts, int max_evaluations, double max_seconds,
+         const std::string& criterion, double sigma_q, double sigma_qd, const std::string& fit, std::uint64_t seed) {
+        const int n = h.model->nq();
+        ai::ExcitationOptions e;
+        e.duration = duration;
+        e.rate = rate;
+        e.bounds_u = boundsArgument(bounds_u, n, "bounds_u");
+        e.bounds_qd = boundsArgument(bounds_qd, n, "bounds_qd");
+        e.x0 = optionalVector(x0, "x0", 2 * n);
+        if (harmonics < 1 || harmonics > 50) throw py::value_error("harmonics: must be in 1..50");
+        if (starts < 1) throw py::value_error("starts: must be >= 1");
+        if (max_evaluations < 1) throw py::value_error("max_evaluations: must be >= 1");
+        e.harmonics = harmonics;
+        e.base_frequency = base_frequency;
+        e.starts = starts;
+        e.max_evaluations = max_evaluations;
+        e.max_seconds = max_seconds;
+        e.criterion = ai::excitationCriterionFromString(criterion);
+        e.sigma_q = sigma_q;
+        e.sigma_qd = sigma_qd;
+        e.fit = ai::FitSpec::parse(fit, n);
+        e.seed = seed;
+        py::gil_scoped_release release;
+        return ai::designExcitation(*h.model, e);
+      },
+      py::arg("model").none(false), py::arg("duration") = 10.0, py::arg("rate") = 100.0,
+      py::arg("bounds_u") = py::none(), py::arg("bounds_qd") = py::none(), py::arg("x0") = py::none(),
+      py::arg("harmonics") = 3, py::arg("base_frequency") = 0.0, py::arg("starts") = 4,
+      py::arg("max_evaluations") = 250, py::arg("max_seconds") = 0.0, py::arg("criterion") = "d",
+      py::arg("sigma_q") = 1e-3, py::arg("sigma_qd") = 0.0, py::arg("fit") = "friction,densities",
+      py::arg("seed") = 0,
+      R"(Designs an excitation input, as `armopt excite`: a Fourier series per joint held at `rate` Hz
+for `duration` s that minimises the predicted uncertainty of the fitted parameters (criterion "d":
+log det, "a": trace). bounds_u (N m), bounds_qd (rad/s): a number b (= +-b) or an nq x 2 array of
+[lo, hi]; defaults +-10 N m and +-2 pi rad/s. x0: the start (default at rest, hanging). sigma_q
+(rad), sigma_qd (rad/s; 0 = angles only): the experiment's noise. The GIL is released.)");
+}
+
+}  // namespace armopt::python
