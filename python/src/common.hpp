@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -31,7 +32,7 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 // obj as a float64 C-contiguous array (the array itself when it already is one); TypeError naming
 // `name` when numpy cannot make float64 numbers of it.
-Array toArray(py::handle obj, const char* name, const char* expected);
+Array toArray(py::handle obj, const char* name, const std::function<std::string()>& expected);
 
 // A 1-D vector argument of `size` entries (-1: any size), finite unless allow_nonfinite.
 class Vec {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <functional>
 #include <sstream>
 
 #include "armopt/core/integrators.hpp"
@@ -33,10 +34,9 @@ void requireFinite(const double* data, Eigen::Index count, const char* name) {
 
 }  // namespace
 
-Array toArray(py::handle obj, const char* name, const char* expected) {
-  auto refuse = [&] {
-    throw py::type_error(std::string(name) + ": expected " + expected + ", got " + typeName(obj));
-  };
+Array toArray(py::handle obj, const char* name, const std::function<std::string()>& expected) {
+  if (Array::check_(obj)) return py::reinterpret_borrow<Array>(obj);  // float64, C order: used in place
+  auto refuse = [&] { throw py::type_error(std::string(name) + ": expected " + expected() + ", got " + typeName(obj)); };
   if (obj.is_none() || py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj) || py::isinstance<py::dict>(obj))
     refuse();
   if (py::isinstance<py::array>(obj)) {
@@ -50,25 +50,23 @@ Array toArray(py::handle obj, const char* name, const char* expected) {
 }
 
 Vec::Vec(py::handle obj, const char* name, Eigen::Index size, bool allow_nonfinite) {
-  const std::string expected = size >= 0 ? "a 1-D float64 array of shape (" + std::to_string(size) + ",)"
-                                         : std::string("a 1-D float64 array");
-  array_ = toArray(obj, name, expected.c_str());
+  auto shape = [size] { return size >= 0 ? "(" + std::to_string(size) + ",)" : std::string("(n,)"); };
+  array_ = toArray(obj, name, [&] { return "a 1-D float64 array of shape " + shape(); });
   if (array_.ndim() != 1 || (size >= 0 && array_.shape(0) != size))
-    throw py::value_error(std::string(name) + ": expected shape " +
-                          (size >= 0 ? "(" + std::to_string(size) + ",)" : std::string("(n,)")) + ", got " +
-                          shapeText(array_));
+    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(array_));
   data_ = array_.data();
   size_ = array_.shape(0);
   if (!allow_nonfinite) requireFinite(data_, size_, name);
 }
 
 Mat::Mat(py::handle obj, const char* name, Eigen::Index rows, Eigen::Index cols, bool allow_nonfinite) {
-  auto dim = [](Eigen::Index d, const char* any) { return d >= 0 ? std::to_string(d) : std::string(any); };
-  const std::string shape = "(" + dim(rows, "m") + ", " + dim(cols, "n") + ")";
-  const std::string expected = "a 2-D float64 array of shape " + shape;
-  array_ = toArray(obj, name, expected.c_str());
+  auto shape = [rows, cols] {
+    auto dim = [](Eigen::Index d, const char* any) { return d >= 0 ? std::to_string(d) : std::string(any); };
+    return "(" + dim(rows, "m") + ", " + dim(cols, "n") + ")";
+  };
+  array_ = toArray(obj, name, [&] { return "a 2-D float64 array of shape " + shape(); });
   if (array_.ndim() != 2 || (rows >= 0 && array_.shape(0) != rows) || (cols >= 0 && array_.shape(1) != cols))
-    throw py::value_error(std::string(name) + ": expected shape " + shape + ", got " + shapeText(array_));
+    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(array_));
   data_ = array_.data();
   rows_ = array_.shape(0);
   cols_ = array_.shape(1);
