@@ -24,3 +24,10 @@ foreach(example ${armopt_python_examples})
   set_tests_properties(python_example_${name} PROPERTIES LABELS "python;examples"
                        ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1")
 endforeach()
+
+# The installed package imports from <prefix>/lib/python3/dist-packages, and nothing is installed
+# outside the prefix.
+add_test(NAME python_install
+         COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DPREFIX=${CMAKE_CURRENT_BINARY_DIR}/install_prefix
+                 -DPYTHON=${Python3_EXECUTABLE} -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(python_install PROPERTIES LABELS python)
