@@ -182,3 +182,40 @@ void BM_ClosedLoopSecondSU1(benchmark::State& state) {
 BENCHMARK(BM_ClosedLoopSecondSU1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+// ---- The same design with the period maps by DOPRI5 (the method before the extrapolation), and
+// 100 Monte Carlo runs of SU-1 (monte_carlo.hpp) on 1 and 2 threads ----
+#include "armopt/control/monte_carlo.hpp"
+
+namespace {
+
+void BM_TvlqrDesignSU1Dopri5(benchmark::State& state) {
+  const auto ref = su1Reference();
+  TvlqrOptions o;
+  o.period_map.method = PeriodMapMethod::Dopri5;
+  Tvlqr g;
+  for (auto _ : state) {
+    g = designTvlqr(*ref, o);
+    benchmark::DoNotOptimize(g.K.data());
+  }
+  state.counters["evaluations"] = static_cast<double>(g.integrator_evaluations);
+}
+BENCHMARK(BM_TvlqrDesignSU1Dopri5)->Unit(benchmark::kMillisecond);
+
+// 100 plants (densities 5 %, friction 20 %), sensor noise, 4 s each, on state.range(0) threads.
+void BM_MonteCarlo100SU1(benchmark::State& state) {
+  const auto ref = su1Reference();
+  const auto c = makeTvlqrController(ref);
+  const PlantDistribution d = PlantDistribution::fromSpread(*ref->model(), {0.05, 0.2});
+  MonteCarloOptions o;
+  o.plants = 100;
+  o.threads = static_cast<int>(state.range(0));
+  o.closed_loop.sigma_q = 1e-3;
+  o.closed_loop.sigma_qd = 1e-2;
+  double rate = 0.0;
+  for (auto _ : state) rate = runMonteCarlo(d, *ref, *c, o).success_rate;
+  state.counters["success_rate"] = rate;
+}
+BENCHMARK(BM_MonteCarlo100SU1)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace

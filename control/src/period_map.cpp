@@ -13,6 +13,9 @@ PeriodMap::PeriodMap(const optimal_control::ContinuousDynamics& dynamics, const 
       nu_(dynamics.nu()),
       state_integrator_(dynamics.nx(), options.integrator),
       variational_integrator_(dynamics.nx() * (1 + dynamics.nx() + dynamics.nu()), options.integrator),
+      extrapolation_(dynamics.nx() * (1 + dynamics.nx() + dynamics.nu()), options.integrator.rtol,
+                     options.integrator.atol),
+      method_(options.method),
       variational_options_(options.integrator),
       u_(dynamics.nu()),
       x_(dynamics.nx()),
@@ -66,14 +69,18 @@ void PeriodMap::jacobians(const Eigen::Ref<const Eigen::VectorXd>& x, const Eige
     dPu.noalias() = Fx_.lazyProduct(Pu);
     dPu += Fu_;
   };
-  // Start from the step the previous call ended on (calls along a trajectory see similar motion):
-  // hinit and the 10x-per-step growth from its cautious guess cost more than the period itself.
-  if (carried_step_ > 0.0) {
-    variational_options_.initial_step = carried_step_;
-    variational_integrator_.setOptions(variational_options_);
+  if (method_ == PeriodMapMethod::Extrapolation) {
+    extrapolation_.integrate(rhs, 0.0, h, z_);
+  } else {
+    // Start from the step the previous call ended on (calls along a trajectory see similar
+    // motion): hinit and the 10x-per-step growth from its cautious guess cost more than the period.
+    if (carried_step_ > 0.0) {
+      variational_options_.initial_step = carried_step_;
+      variational_integrator_.setOptions(variational_options_);
+    }
+    variational_integrator_.integrate(rhs, 0.0, h, z_);
+    carried_step_ = variational_integrator_.proposedStep();
   }
-  variational_integrator_.integrate(rhs, 0.0, h, z_);
-  carried_step_ = variational_integrator_.proposedStep();
   x_next = z_.head(n);
   A = Eigen::Map<const Eigen::MatrixXd>(z_.data() + n, n, n);
   B = Eigen::Map<const Eigen::MatrixXd>(z_.data() + n + n * n, n, m);
@@ -85,7 +92,9 @@ core::IntegratorStats PeriodMap::stats() const {
   s.steps += v.steps;
   s.accepted += v.accepted;
   s.rejected += v.rejected;
-  s.evaluations += v.evaluations;
+  s.evaluations += v.evaluations + extrapolation_.evaluations();
+  s.steps += extrapolation_.steps();
+  s.accepted += extrapolation_.steps();
   return s;
 }
 

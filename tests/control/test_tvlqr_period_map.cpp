@@ -10,6 +10,7 @@
 
 #include "control/helpers.hpp"
 #include "control/linear_system.hpp"
+#include "control/su1.hpp"
 
 #include <gtest/gtest.h>
 
@@ -95,6 +96,42 @@ TEST(TvlqrPeriodMap, ArmJacobiansMatchDifferencesOfTheMap) {
     EXPECT_LT(eB, 1e-8);
     EXPECT_GT(rk4, 1e-7);
   }
+}
+
+// The bar on the design's own inputs: along SU-1's reference (300 periods of 10 ms under
+// the held feed-forward), the default method (extrapolation) gives A_k, B_k within 1e-8 of DOPRI5
+// sensitivities integrated at rtol 1e-13, for fewer evaluations than DOPRI5 at the default 1e-11.
+TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
+  const auto ref = test::su1Reference();
+  const aoc::ArmDynamics arm(*ref->model());
+  PeriodMap fast(arm);
+  PeriodMapOptions tight, dopri;
+  tight.method = dopri.method = PeriodMapMethod::Dopri5;
+  tight.integrator.rtol = 1e-13;
+  tight.integrator.atol = 1e-15;
+  PeriodMap reference(arm, tight), dopri5(arm, dopri);
+  Eigen::MatrixXd A(6, 6), B(6, 3), Ar(6, 6), Br(6, 3);
+  Eigen::VectorXd x(6), xr(6);
+  double eA = 0.0, eB = 0.0, ex = 0.0, eA5 = 0.0, eB5 = 0.0;
+  for (int k = 0; k < ref->ticks(); ++k) {
+    const Eigen::VectorXd x0 = ref->states().col(k), u = ref->feedForward().col(k);
+    reference.jacobians(x0, u, ref->period(), xr, Ar, Br);
+    fast.jacobians(x0, u, ref->period(), x, A, B);
+    eA = std::max(eA, (A - Ar).cwiseAbs().maxCoeff());
+    eB = std::max(eB, (B - Br).cwiseAbs().maxCoeff());
+    ex = std::max(ex, (x - xr).cwiseAbs().maxCoeff());
+    dopri5.jacobians(x0, u, ref->period(), x, A, B);
+    eA5 = std::max(eA5, (A - Ar).cwiseAbs().maxCoeff());
+    eB5 = std::max(eB5, (B - Br).cwiseAbs().maxCoeff());
+  }
+  const long fast_evaluations = fast.stats().evaluations, dopri_evaluations = dopri5.stats().evaluations;
+  std::printf("SU-1, 300 periods: extrapolation |dA| %.2e |dB| %.2e |dx| %.2e (%ld evaluations); DOPRI5 at 1e-11 "
+              "|dA| %.2e |dB| %.2e (%ld)\n",
+              eA, eB, ex, fast_evaluations, eA5, eB5, dopri_evaluations);
+  EXPECT_LT(eA, 1e-8);
+  EXPECT_LT(eB, 1e-8);
+  EXPECT_LT(ex, 1e-8);
+  EXPECT_LT(fast_evaluations, dopri_evaluations / 2);
 }
 
 TEST(TvlqrPeriodMap, RefusesBadArguments) {

@@ -8,9 +8,11 @@
 //   d/dt Phi_x = F_x(x(t), u) Phi_x,        Phi_x(0) = I,
 //   d/dt Phi_u = F_x(x(t), u) Phi_u + F_u,  Phi_u(0) = 0,
 // (E. Hairer, S. P. Norsett, G. Wanner, Solving Ordinary Differential Equations I, 2nd ed.,
-// Springer 1993, §I.14, "Derivatives with respect to parameters and initial values"), by the
-// adaptive Dormand-Prince 5(4) integrator of core/include/armopt/core/integrators.hpp with the
-// error controlled on every component (state and sensitivities). F_x, F_u are the system's own
+// Springer 1993, §I.14, "Derivatives with respect to parameters and initial values"), with the
+// error controlled on every component (state and sensitivities): by default by Gragg-Bulirsch-
+// Stoer extrapolation (control/include/armopt/control/extrapolation.hpp), or by the adaptive
+// Dormand-Prince 5(4) of core/include/armopt/core/integrators.hpp (PeriodMapMethod), both at the
+// tolerances below. F_x, F_u are the system's own
 // exact continuous Jacobians: for the arm, optimal_control/arm's ArmDynamics, i.e. the
 // differentiable step's Jet method (dynamics/include/armopt/dynamics/step.hpp). Unlike the
 // Jacobians of one RK4 step of length h, A and B are then those of the true flow to the
@@ -24,6 +26,7 @@
 // keep workspaces of their own).
 #pragma once
 
+#include "armopt/control/extrapolation.hpp"
 #include "armopt/core/integrators.hpp"
 #include "armopt/optimal_control/dynamics_interface.hpp"
 
@@ -44,9 +47,22 @@ inline core::Dopri5Options periodMapIntegratorDefaults() {
   return o;
 }
 
+// How jacobians() integrates the variational equations (map() always uses DOPRI5).
+enum class PeriodMapMethod {
+  // Gragg-Bulirsch-Stoer extrapolation (control/include/armopt/control/extrapolation.hpp), its
+  // order chosen by the same error norm and tolerances: one step of order 8-10 per 10 ms period
+  // instead of DOPRI5's ~9 steps of order 5 (measured along SU-1: A_k, B_k within 1e-8 of
+  // DOPRI5 at rtol 1e-13 (tests/control/test_tvlqr_period_map.cpp), at a fraction of the cost).
+  Extrapolation,
+  // Adaptive Dormand-Prince 5(4), error-controlled on every component.
+  Dopri5,
+};
+
 struct PeriodMapOptions {
-  // The integrator of the state and of the variational equations (both at the same tolerances).
+  // The integrator's tolerances for the state and the variational equations (both methods).
   core::Dopri5Options integrator = periodMapIntegratorDefaults();
+  // Extrapolation: the cheaper of the two at the same tolerances on a smooth period.
+  PeriodMapMethod method = PeriodMapMethod::Extrapolation;
 };
 
 class PeriodMap {
@@ -75,6 +91,8 @@ class PeriodMap {
   const optimal_control::ContinuousDynamics* f_;
   int nx_, nu_;
   core::Dopri5 state_integrator_, variational_integrator_;
+  ExtrapolationIntegrator extrapolation_;
+  PeriodMapMethod method_;
   core::Dopri5Options variational_options_;
   double carried_step_ = 0.0;  // the last jacobians() call's proposed step (0: none yet)
   Eigen::VectorXd u_, x_, z_, xdot_;
