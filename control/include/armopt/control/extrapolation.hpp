@@ -44,9 +44,10 @@ class ExtrapolationIntegrator {
     double t = t0, H = carried_ > 0.0 ? std::min(carried_, t1 - t0) : t1 - t0;
     int halvings = 0;
     while (t < t1) {
-      H = std::min(H, t1 - t);
+      const bool last = H >= t1 - t;  // land on t1 exactly (no ulp-sized last step)
+      if (last) H = t1 - t;
       if (step(rhs, t, H, z)) {
-        t += H;
+        t = last ? t1 : t + H;
         ++steps_;
         carried_ = last_j_ <= kMaxColumns / 2 ? 2.0 * H : H;
       } else {
