@@ -37,6 +37,13 @@ set_target_properties(armopt_python PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${ARMOPT_PYTHON_DIR}
   CXX_VISIBILITY_PRESET hidden
   VISIBILITY_INLINES_HIDDEN ON)
+# The planning and control units are glue around calls that run for milliseconds or more in the
+# C++ libraries: -O1 compiles them ~20 % faster (planning.cpp: 32.8 s -> 26.1 s of CPU, -Os 29.2 s)
+# for no runtime that matters. module.cpp and dynamics.cpp stay at the build type's level: the
+# argument checks and the fast dynamics calls are there.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(src/planning.cpp src/control.cpp PROPERTIES COMPILE_OPTIONS -O1)
+endif()
 target_link_libraries(armopt_python PRIVATE
   armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
 

@@ -8,7 +8,8 @@ Dynamics (armopt::dynamics)
     model.nq, model.densities, model.friction, model.with_parameters(densities=, friction=)
     forward_dynamics(model, q, qd, u) -> qdd                 articulated-body algorithm
     constraint_dynamics(model, q, qd, u) -> .qdd, .f (nq x 3), .r (nq x 2)   with joint loads
-    inverse_dynamics(model, q, qd, qdd) -> u, mass_matrix(model, q), energy(model, q, qd)
+    inverse_dynamics(model, q, qd, qdd) -> u, mass_matrix(model, q), energy(model, q, qd),
+    kinetic_energy(model, q, qd), potential_energy(model, q)
     forward_kinematics(model, q, qd=None), body_point(model, q, link, point)
     DifferentiableStep(model, method="jet"): .f, .jacobian, .parameter_jacobian, .step,
         .step_jacobian(x, u, h, parameters=False), .parameters
@@ -67,11 +68,13 @@ from ._armopt import (  # noqa: F401
     forward_kinematics,
     identify,
     inverse_dynamics,
+    kinetic_energy,
     linear_quadratic_regulator,
     lqr,
     mass_matrix,
     monte_carlo,
     optimize,
+    potential_energy,
     sample_times,
     simulate,
     track,

@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
 #include "armopt/core/io.hpp"
 #include "armopt/core/json_reader.hpp"
 #include "armopt/dynamics/aba.hpp"
@@ -50,6 +52,10 @@ ad::StepOptions stepOptions(const std::string& method, const std::string& path, 
     throw py::value_error("path: expected \"reduced\" or \"constraint\", got \"" + path + "\"");
   o.friction_per_joint = friction_per_joint;
   return o;
+}
+
+void requireStepLength(double h) {
+  if (!std::isfinite(h) || h == 0.0) throw py::value_error("h: the step length (s) must be finite and non-zero, got " + core::formatNumber(h));
 }
 
 std::string methodName(ad::DerivativeMethod m) {
@@ -249,6 +255,21 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       py::arg("model").none(false), py::arg("q"), py::arg("qd"),
       "Kinetic energy sum(m|v|^2/2 + w'Jw/2) and potential energy sum(m g z) (J) at q (rad), qd (rad/s).");
 
+  m.def(
+      "kinetic_energy",
+      [](const ModelHandle& h, py::object q, py::object qd) {
+        const int n = h.model->nq();
+        const Vec Q(q, "q", n), QD(qd, "qd", n);
+        return ad::kineticEnergy(*h.model, h.data(), Q.map(), QD.map());
+      },
+      py::arg("model").none(false), py::arg("q"), py::arg("qd"), "Kinetic energy (J) at q (rad), qd (rad/s).");
+  m.def(
+      "potential_energy",
+      [](const ModelHandle& h, py::object q) {
+        return ad::potentialEnergy(*h.model, h.data(), Vec(q, "q", h.model->nq()).map());
+      },
+      py::arg("model").none(false), py::arg("q"), "Potential energy sum(m g z) (J) at q (rad).");
+
   py::class_<Kinematics>(m, "Kinematics", "Result of forward_kinematics (world frame 0, m, rad/s).")
       .def_readonly("rotations", &Kinematics::rotations, "(nq, 3, 3): R_i^0, link i's frame in the world.")
       .def_readonly("positions", &Kinematics::positions, "(nq, 3): o_i^0, link i's centre of mass (m).")
@@ -373,6 +394,7 @@ method: "jet" (exact, ceres::Jet through the RNEA identity; the default here), "
       .def(
           "step",
           [](StepHandle& s, py::object x, py::object u, double h) {
+            requireStepLength(h);
             const Vec X(x, "x", s.step.nx()), U(u, "u", s.step.nu());
             Eigen::VectorXd next(s.step.nx());
             s.step.step(X.map(), U.map(), h, next);
@@ -382,6 +404,7 @@ method: "jet" (exact, ceres::Jet through the RNEA identity; the default here), "
       .def(
           "step_jacobian",
           [](StepHandle& s, py::object x, py::object u, double h, bool parameters) {
+            requireStepLength(h);
             const int nx = s.step.nx(), nu = s.step.nu();
             const Vec X(x, "x", nx), U(u, "u", nu);
             Eigen::VectorXd next(nx);

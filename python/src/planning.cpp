@@ -104,6 +104,17 @@ ai::Log logArgument(py::handle log, int n, py::handle columns) {
   return l;
 }
 
+// A --fit list: "densities,friction" or a list of the same names.
+std::string fitArgument(py::handle fit) {
+  if (py::isinstance<py::str>(fit)) return fit.cast<std::string>();
+  if (py::isinstance<py::list>(fit) || py::isinstance<py::tuple>(fit)) {
+    std::string s;
+    for (py::handle item : fit) s += (s.empty() ? "" : ",") + py::cast<std::string>(item);
+    return s;
+  }
+  throw py::type_error("fit: expected \"densities,friction\" or a list of such names");
+}
+
 Eigen::MatrixXd boundsArgument(py::handle b, int n, const char* name) {
   if (b.is_none()) return {};
   if (py::isinstance<py::float_>(b) || py::isinstance<py::int_>(b)) {
@@ -253,12 +264,13 @@ thread-safe).)");
 
   m.def(
       "identify",
-      [](const ModelHandle& h, py::object log, const std::string& fit, const std::string& loss, py::object sigma_q,
-         py::object sigma_qd, py::object columns, int threads) {
+      [](const ModelHandle& h, py::object log, py::object fit, const std::string& loss, py::object sigma_q,
+         py::object sigma_qd, py::object columns, bool velocities, int threads) {
         auto out = std::make_shared<FitHandle>();
         const dynamics::Model& model = *h.model;
         out->log = logArgument(log, model.nq(), columns);
-        const ai::FitSpec spec = ai::FitSpec::parse(fit, model.nq());
+        if (!velocities) out->log.qd.resize(out->log.samples(), 0);
+        const ai::FitSpec spec = ai::FitSpec::parse(fitArgument(fit), model.nq());
         ai::EstimatorOptions o;
         o.loss = ai::lossFromString(loss);
         o.threads = threads;
@@ -279,14 +291,14 @@ thread-safe).)");
       },
       py::arg("model").none(false), py::arg("log"), py::arg("fit") = "friction,densities", py::arg("loss") = "squared",
       py::arg("sigma_q") = py::none(), py::arg("sigma_qd") = py::none(), py::arg("columns") = py::none(),
-      py::arg("threads") = 1,
+      py::arg("velocities") = true, py::arg("threads") = 1,
       R"(Estimates densities and friction from a log, as `armopt identify` (output error, Ceres).
 
 log: a CSV path (t, q1..qn, [qd1..qdn,] u1..un; units in the header are converted), a SimulationLog,
 or a dict/object with t (s), q (rad), u (N m) and optionally qd (rad/s) arrays. fit: "friction",
 "friction:per-joint", "densities", "density1,density3", ...; loss: "squared" or "huber"; sigma_q
 (rad), sigma_qd (rad/s): noise levels (None: estimated); columns: "t=time,u1=tau1" to map a lab's
-names. The model gives the start's geometry and the values not fitted. The GIL is released.)");
+names; velocities=False fits the angles alone. The model gives the start's geometry and the values not fitted. The GIL is released.)");
 
   py::class_<ai::ExcitationResult>(m, "Excitation", "The result of design_excitation (held torques to apply).")
       .def_readonly("t", &ai::ExcitationResult::t, "Sample times (s).")
@@ -306,7 +318,11 @@ names. The model gives the start's geometry and the values not fitted. The GIL i
           "to_csv",
           [](const ai::ExcitationResult& e, py::object path) {
             std::vector<std::string> names{"t"};
-            for (int i = 1; i <= e.u.cols(); ++i) names.push_back("u" + std::to_string(i));
+            for (int i = 1; i <= e.u.cols(); ++i) {
+              std::string name = "u";  // appended, not "u" + ...: GCC 12 warns falsely (-Wrestrict) on that
+              name += std::to_string(i);
+              names.push_back(std::move(name));
+            }
             Eigen::MatrixXd table(e.t.size(), 1 + e.u.cols());
             table << e.t, e.u;
             core::writeCsv(pathArgument(path, "path"), names, table);
@@ -317,7 +333,7 @@ names. The model gives the start's geometry and the values not fitted. The GIL i
       "design_excitation",
       [](const ModelHandle& h, double duration, double rate, py::object bounds_u, py::object bounds_qd, py::object x0,
          int harmonics, double base_frequency, int starts, int max_evaluations, double max_seconds,
-         const std::string& criterion, double sigma_q, double sigma_qd, const std::string& fit, std::uint64_t seed) {
+         const std::string& criterion, double sigma_q, double sigma_qd, py::object fit, std::uint64_t seed) {
         const int n = h.model->nq();
         ai::ExcitationOptions e;
         e.duration = duration;
@@ -336,7 +352,7 @@ names. The model gives the start's geometry and the values not fitted. The GIL i
         e.criterion = ai::excitationCriterionFromString(criterion);
         e.sigma_q = sigma_q;
         e.sigma_qd = sigma_qd;
-        e.fit = ai::FitSpec::parse(fit, n);
+        e.fit = ai::FitSpec::parse(fitArgument(fit), n);
         e.seed = seed;
         py::gil_scoped_release release;
         return ai::designExcitation(*h.model, e);

@@ -70,6 +70,7 @@ def test_energy_and_kinematics():
     kinetic, potential = e
     assert kinetic == pytest.approx(0.5 * qd @ ref.mass_matrix(q) @ qd, rel=1e-12)
     assert float(e) == pytest.approx(kinetic + potential)
+    assert armopt.kinetic_energy(m, q, qd) == kinetic and armopt.potential_energy(m, q) == potential
     k = armopt.forward_kinematics(m, q)
     assert k.rotations.shape == (3, 3, 3) and k.positions.shape == (3, 3) and k.angular_velocities is None
     # potential energy from the positions: sum m g z
@@ -184,6 +185,10 @@ def test_bad_step_and_model_input():
         s.step_jacobian(np.zeros(6), np.zeros(4), 0.01)
     with pytest.raises(ValueError, match="parameters"):
         s.parameters = np.zeros(3)
+    with pytest.raises(ValueError, match="h: "):
+        s.step(np.zeros(6), np.zeros(3), float("nan"))
+    with pytest.raises(ValueError, match="h: "):
+        s.step_jacobian(np.zeros(6), np.zeros(3), 0.0)
     with pytest.raises(ValueError):
         armopt.DifferentiableStep(m, method="magic")
     with pytest.raises(TypeError):

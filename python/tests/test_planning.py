@@ -211,3 +211,23 @@ def test_simulate_callable_and_tables():
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.u[0], [1, 0, 0])
     np.testing.assert_array_equal(a.u[-1], [0, 2, 0])
+
+
+@needs_cli
+def test_design_excitation_equals_cli(tmp_path):
+    model = armopt.Model.load(ARM3)
+    e = armopt.design_excitation(model, duration=2, rate=50, starts=1, max_evaluations=8, harmonics=2,
+                                 bounds_u=5, fit=["densities", "friction"])
+    assert e.u.shape == (len(e.t), 3) and e.feasible
+    code, out, err = cli("excite", "--model", ARM3, "--duration", "2", "--rate", "50", "--starts", "1",
+                         "--evaluations", "8", "--harmonics", "2", "--bounds-u", "5", "--out",
+                         str(tmp_path / "cli.csv"), "--json")
+    assert code == 0, err
+    e.to_csv(tmp_path / "py.csv")
+    assert (tmp_path / "py.csv").read_text() == (tmp_path / "cli.csv").read_text()
+    np.testing.assert_allclose(e.predicted_std, json.loads(out)["predicted_std"], rtol=1e-12)
+    # the design drives a simulation directly (an object with .t and .u)
+    log = armopt.simulate(model, [0, -1.5707963267948966, 0, 0, 0, 0], 2, 50, inputs=e)
+    np.testing.assert_array_equal(log.u, e.u)
+    fit = armopt.identify(model, log, velocities=False, fit="friction")
+    assert fit.json["sigma_qd"] is None and fit.parameters == ["friction"]
