@@ -47,17 +47,24 @@ endif()
 target_link_libraries(armopt_python PRIVATE
   armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
 
-# The pure-Python part, copied beside the module (re-copied whenever a file changes).
+# The pure-Python part, copied beside the module (re-copied whenever a file changes), and
+# armopt/_build.py: the interpreter and the NumPy the module was built for. An interpreter of the
+# same version without NumPy of its own (pyenv's python3 on PATH) then finds that NumPy
+# (python/armopt/__init__.py).
 set(armopt_python_files armopt/__init__.py armopt/__init__.pyi armopt/_armopt.pyi armopt/py.typed)
 foreach(f ${armopt_python_files})
   configure_file(${f} ${CMAKE_CURRENT_BINARY_DIR}/${f} COPYONLY)
 endforeach()
+execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy, os; print(os.path.dirname(os.path.dirname(numpy.__file__)))"
+                OUTPUT_VARIABLE ARMOPT_NUMPY_PATH OUTPUT_STRIP_TRAILING_WHITESPACE)
+configure_file(armopt/_build.py.in ${CMAKE_CURRENT_BINARY_DIR}/armopt/_build.py @ONLY)
 
 # cmake --install: <prefix>/lib/python3/dist-packages/armopt, nothing outside the prefix.
 set(ARMOPT_PYTHON_INSTALL_DIR lib/python3/dist-packages/armopt CACHE STRING
     "Where the armopt Python package is installed, relative to the prefix")
 install(TARGETS armopt_python LIBRARY DESTINATION ${ARMOPT_PYTHON_INSTALL_DIR})
-install(FILES ${armopt_python_files} DESTINATION ${ARMOPT_PYTHON_INSTALL_DIR})
+install(FILES ${armopt_python_files} ${CMAKE_CURRENT_BINARY_DIR}/armopt/_build.py
+        DESTINATION ${ARMOPT_PYTHON_INSTALL_DIR})
 
 if(ARMOPT_BUILD_TESTS)
   add_subdirectory(tests)

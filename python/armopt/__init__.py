@@ -39,7 +39,31 @@ own workspace. Two exceptions: optimize calls serialise on a lock (Ipopt with De
 sequential MUMPS is not thread-safe), and a DifferentiableStep object holds its own workspace:
 use one per thread. optimize's parallel starts fork processes; from Python threads=1 is the
 default (forking a multithreaded interpreter is risky), ask for more with threads=.
+
+Interpreter: the module is built for one Python (CMake's Python3_EXECUTABLE, by default Debian's
+/usr/bin/python3 with python3-numpy). Another interpreter of the same version that has no NumPy
+(pyenv's python3 first on PATH) imports the NumPy the module was compiled against from the
+directory armopt/_build.py names, appended to sys.path.
 """
+import os as _os
+import sys as _sys
+
+try:
+    import numpy as _numpy  # noqa: F401
+except ImportError:
+    # An interpreter of the build's version without a NumPy of its own (pyenv's python3 first on
+    # PATH, say) uses the NumPy the module was compiled against, appended after its own paths.
+    from . import _build
+
+    if _sys.version_info[:2] == _build.PYTHON_VERSION and _os.path.isdir(_build.NUMPY_PATH) \
+            and _build.NUMPY_PATH not in _sys.path:
+        _sys.path.append(_build.NUMPY_PATH)
+    try:
+        import numpy as _numpy  # noqa: F401
+    except ImportError as _e:
+        raise ImportError(f"armopt needs NumPy, which {_sys.executable} cannot import; armopt was built for "
+                          f"{_build.PYTHON_EXECUTABLE} (Debian: python3-numpy)") from _e
+
 from ._armopt import (  # noqa: F401
     ConstraintDynamics,
     ClosedLoopLog,
