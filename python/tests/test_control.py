@@ -116,3 +116,21 @@ def test_monte_carlo(plan):
     assert a.parameters.shape == (6, 4)
     np.testing.assert_array_equal(a.final_error, b.final_error)
     assert a.success_rate == b.success_rate and a.json["plants"] == 6
+
+
+def test_plant_distribution_from_fit(tmp_path):
+    model = armopt.Model.default_arm()
+    t = armopt.sample_times(4.0, 50)
+    u = np.column_stack([3 * np.sin(3 * t), 5 * np.sin(2 * t + 1), 2 * np.cos(4 * t)])
+    truth = model.with_parameters(densities=[2900, 2800, 2600], friction=0.3)
+    log = armopt.simulate(truth, [0, -1.5707963267948966, 0, 0, 0, 0], 4.0, 50, inputs=(t, u), noise_q=1e-3,
+                          noise_qd=1e-2, seed=2)
+    fit = armopt.identify(model, log)
+    fit.to_json(tmp_path / "fit.json")
+    for source in (fit, fit.json, str(tmp_path / "fit.json")):
+        d = armopt.PlantDistribution.from_fit(model, source)
+        np.testing.assert_allclose(d.mean, np.r_[fit.densities, fit.friction], rtol=1e-12)
+        assert d.covariance.shape == (4, 4)
+    np.testing.assert_allclose(d.plant(d.mean).densities, fit.densities, rtol=1e-15)
+    with pytest.raises(ValueError, match=r"p: expected shape \(4,\)"):
+        d.plant([1.0])

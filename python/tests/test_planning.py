@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -231,3 +232,27 @@ def test_design_excitation_equals_cli(tmp_path):
     np.testing.assert_array_equal(log.u, e.u)
     fit = armopt.identify(model, log, velocities=False, fit="friction")
     assert fit.json["sigma_qd"] is None and fit.parameters == ["friction"]
+
+
+@pytest.mark.parametrize("call", ["simulate", "optimize", "identify"])
+def test_long_calls_release_the_gil(call, tmp_path):
+    model = armopt.Model.default_arm()
+    log, path = make_log(tmp_path)
+    run = {"simulate": lambda: armopt.simulate(model, np.zeros(6), 20.0, 100, inputs=(log.t, log.u), rtol=1e-12),
+           "optimize": lambda: armopt.optimize(os.path.join(PROBLEMS, "min_torque.json")),
+           "identify": lambda: armopt.identify(model, path)}[call]
+    span = {}
+
+    def worker():
+        span["start"] = time.perf_counter()
+        run()
+        span["end"] = time.perf_counter()
+    ticks = []
+    t = threading.Thread(target=worker)
+    t.start()
+    while t.is_alive():
+        ticks.append(time.perf_counter())
+        time.sleep(0.001)
+    t.join()
+    inside = [x for x in ticks if span["start"] < x < span["end"]]
+    assert len(inside) >= 5, f"{len(inside)} ticks of the main thread during {span['end'] - span['start']:.3f} s"
