@@ -1,5 +1,12 @@
+# aba, rnea, constraint_dynamics, kinematics and data.cpp hold the double-precision algorithms,
+# compiled once here instead of in every file that calls them (the headers say how).
 add_library(armopt_dynamics
   src/model.cpp
+  src/data.cpp
+  src/kinematics.cpp
+  src/aba.cpp
+  src/rnea.cpp
+  src/constraint_dynamics.cpp
   src/simulate.cpp
   src/step.cpp
   src/rnea_second_order.cpp

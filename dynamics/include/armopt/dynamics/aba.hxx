@@ -3,7 +3,7 @@
 #include "armopt/dynamics/kinematics.hpp"
 #include "armopt/dynamics/spatial.hxx"
 
-namespace armopt::dynamics {
+namespace armopt::dynamics::generic {
 
 template <class S, class VecQ, class VecV, class VecU>
 const typename DataTpl<S>::VecX& aba(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
@@ -15,7 +15,7 @@ const typename DataTpl<S>::VecX& aba(const Model& model, DataTpl<S>& data, const
   // Pass 1, base to tip: placements, world motion subspaces S_i (in data.acc), world inertias
   // (in data.IA), then velocities, velocity-product accelerations c_i = V_i x S_i qd_i and bias
   // forces pA_i = V_i x* (I_i V_i).
-  worldPlacementsAndInertias(model, data, q);
+  generic::worldPlacementsAndInertias(model, data, q);
   Vec6 V = Vec6::Zero();
   for (int i = 0; i < n; ++i) {
     const Vec6& s = data.acc[i];
@@ -60,4 +60,4 @@ const typename DataTpl<S>::VecX& aba(const Model& model, DataTpl<S>& data, const
   return data.qdd;
 }
 
-}  // namespace armopt::dynamics
+}  // namespace armopt::dynamics::generic

@@ -23,21 +23,47 @@
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/model.hpp"
 
+#include <type_traits>
+
 namespace armopt::dynamics {
 
+namespace generic {
 template <class S, class VecQ, class VecV, class VecU>
 const typename DataTpl<S>::VecX& constraintDynamics(const Model& model, DataTpl<S>& data,
                                                     const Eigen::MatrixBase<VecQ>& q,
                                                     const Eigen::MatrixBase<VecV>& qd,
                                                     const Eigen::MatrixBase<VecU>& u);
-
-// The dense F (6n x 6n) and h (6n) of the seed's F gamma = h, in the order above. For tests and
-// for users who want the system itself; constraintDynamics never forms it.
 template <class S, class VecQ, class VecV, class VecU>
 void assembleConstraintSystem(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                               const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecU>& u,
                               Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& F,
                               Eigen::Matrix<S, Eigen::Dynamic, 1>& h);
+}  // namespace generic
+
+// double: compiled once in the library (see aba.hpp for the two forms).
+const Eigen::VectorXd& constraintDynamics(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+                                          const Eigen::Ref<const Eigen::VectorXd>& qd,
+                                          const Eigen::Ref<const Eigen::VectorXd>& u);
+void assembleConstraintSystem(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+                              const Eigen::Ref<const Eigen::VectorXd>& qd, const Eigen::Ref<const Eigen::VectorXd>& u,
+                              Eigen::MatrixXd& F, Eigen::VectorXd& h);
+
+template <class S, class VecQ, class VecV, class VecU>
+  requires(!std::is_same_v<S, double>)
+inline const typename DataTpl<S>::VecX& constraintDynamics(const Model& model, DataTpl<S>& data,
+                                                           const Eigen::MatrixBase<VecQ>& q,
+                                                           const Eigen::MatrixBase<VecV>& qd,
+                                                           const Eigen::MatrixBase<VecU>& u) {
+  return generic::constraintDynamics(model, data, q, qd, u);
+}
+template <class S, class VecQ, class VecV, class VecU>
+  requires(!std::is_same_v<S, double>)
+inline void assembleConstraintSystem(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
+                                     const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecU>& u,
+                                     Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& F,
+                                     Eigen::Matrix<S, Eigen::Dynamic, 1>& h) {
+  generic::assembleConstraintSystem(model, data, q, qd, u, F, h);
+}
 
 }  // namespace armopt::dynamics
 

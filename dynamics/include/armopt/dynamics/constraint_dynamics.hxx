@@ -14,7 +14,7 @@ void constraintRows(const Model& model, DataTpl<S>& data, const Eigen::MatrixBas
                     const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecU>& u) {
   using Vec3 = typename DataTpl<S>::Vec3;
   const int n = data.n;
-  forwardKinematics(model, data, q, qd);
+  generic::forwardKinematics(model, data, q, qd);
   // Running quantities of the parent link, in the world: bias angular and linear accelerations
   // (those at qdd = 0) and the angular velocity.
   Vec3 alpha_bias_parent0 = Vec3::Zero(), a_bias_parent0 = Vec3::Zero(), w_parent0 = Vec3::Zero();
@@ -93,6 +93,8 @@ Eigen::Matrix<S, 6, 5> childLoadBlock(const Model& model, const DataTpl<S>& data
 
 }  // namespace detail
 
+namespace generic {
+
 template <class S, class VecQ, class VecV, class VecU>
 const typename DataTpl<S>::VecX& constraintDynamics(const Model& model, DataTpl<S>& data,
                                                     const Eigen::MatrixBase<VecQ>& q,
@@ -160,4 +162,5 @@ void assembleConstraintSystem(const Model& model, DataTpl<S>& data, const Eigen:
   }
 }
 
+}  // namespace generic
 }  // namespace armopt::dynamics

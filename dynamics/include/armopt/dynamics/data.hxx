@@ -81,4 +81,10 @@ void resetParameters(const Model& model, DataTpl<S>& data) {
   }
 }
 
+// Compiled once in the library (src/data.cpp) for double; other scalars instantiate where used.
+extern template struct DataTpl<double>;
+extern template void setParameters<double>(const Model&, DataTpl<double>&, const Eigen::VectorXd&,
+                                           const Eigen::VectorXd&);
+extern template void resetParameters<double>(const Model&, DataTpl<double>&);
+
 }  // namespace armopt::dynamics

@@ -12,6 +12,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <type_traits>
+
 namespace armopt::dynamics {
 
 // Rot(axis, angle) for a unit axis (Rodrigues' formula), templated on the angle's scalar.
@@ -19,26 +21,47 @@ template <class S>
 Eigen::Matrix<S, 3, 3> axisRotation(const Eigen::Vector3d& axis, const S& angle);
 
 // Fills data.R_in_parent, o_in_parent, R_in0 and o_in0 from q.
+namespace generic {
 template <class S, class VecQ>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
-
-// Also fills data.w (angular velocity of link i in frame i) and data.v (velocity of its centre of
-// mass, in frame i).
 template <class S, class VecQ, class VecV>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                        const Eigen::MatrixBase<VecV>& qd);
-
-// World placements for the world-frame recursions (ABA, CRBA): data.rot, o_in_parent, R_in0,
-// o_in0 and the world motion subspaces S_i = [z_i; j_i x z_i] (about the world origin, z_i the
-// joint axis and j_i the joint location in the world) in data.acc[i]; ...AndInertias adds the
-// links' spatial inertias about the world origin [Jw - m c^c^, m c^; -m c^, m 1] in data.IA[i].
 template <class S, class VecQ>
 void worldPlacements(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
 template <class S, class VecQ>
 void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
+}  // namespace generic
 
-// World position of joint i (0-based) and of a point fixed in link i given in frame i
-// (call forwardKinematics first).
+// double: compiled once in the library (see aba.hpp for the two forms).
+void forwardKinematics(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q);
+void forwardKinematics(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q,
+                       const Eigen::Ref<const Eigen::VectorXd>& qd);
+void worldPlacements(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q);
+void worldPlacementsAndInertias(const Model& model, Data& data, const Eigen::Ref<const Eigen::VectorXd>& q);
+
+template <class S, class VecQ>
+  requires(!std::is_same_v<S, double>)
+inline void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  generic::forwardKinematics(model, data, q);
+}
+template <class S, class VecQ, class VecV>
+  requires(!std::is_same_v<S, double>)
+inline void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
+                              const Eigen::MatrixBase<VecV>& qd) {
+  generic::forwardKinematics(model, data, q, qd);
+}
+template <class S, class VecQ>
+  requires(!std::is_same_v<S, double>)
+inline void worldPlacements(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  generic::worldPlacements(model, data, q);
+}
+template <class S, class VecQ>
+  requires(!std::is_same_v<S, double>)
+inline void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  generic::worldPlacementsAndInertias(model, data, q);
+}
+
 template <class S>
 Eigen::Matrix<S, 3, 1> jointPosition(const Model& model, const DataTpl<S>& data, int i);
 template <class S>

@@ -11,6 +11,8 @@ Eigen::Matrix<S, 3, 3> axisRotation(const Eigen::Vector3d& k, const S& angle) {
   return r.matrix();
 }
 
+namespace generic {
+
 template <class S, class VecQ>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
   for (int i = 0; i < data.n; ++i) {
@@ -32,7 +34,7 @@ template <class S, class VecQ, class VecV>
 void forwardKinematics(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                        const Eigen::MatrixBase<VecV>& qd) {
   using Vec3 = typename DataTpl<S>::Vec3;
-  forwardKinematics(model, data, q);
+  generic::forwardKinematics(model, data, q);
   for (int i = 0; i < data.n; ++i) {
     const Link& l = model.links[i];
     const Vec3 axis = l.axis.template cast<S>();
@@ -81,7 +83,7 @@ template <class S, class VecQ>
 void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
   using Vec3 = typename DataTpl<S>::Vec3;
   using Mat3 = typename DataTpl<S>::Mat3;
-  worldPlacements(model, data, q);
+  generic::worldPlacements(model, data, q);
   for (int i = 0; i < data.n; ++i) {
     const S m = data.mass[i];
     const Vec3& c = data.o_in0[i];
@@ -96,6 +98,8 @@ void worldPlacementsAndInertias(const Model& model, DataTpl<S>& data, const Eige
     I.template bottomRightCorner<3, 3>() = Mat3::Identity() * m;
   }
 }
+
+}  // namespace generic
 
 template <class S>
 Eigen::Matrix<S, 3, 1> jointPosition(const Model& model, const DataTpl<S>& data, int i) {

@@ -13,32 +13,69 @@
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/model.hpp"
 
+#include <type_traits>
+
 namespace armopt::dynamics {
 
+namespace generic {
 template <class S, class VecQ, class VecV, class VecA>
 const typename DataTpl<S>::VecX& inverseDynamics(const Model& model, DataTpl<S>& data,
                                                  const Eigen::MatrixBase<VecQ>& q,
                                                  const Eigen::MatrixBase<VecV>& qd,
                                                  const Eigen::MatrixBase<VecA>& qdd);
-
-// After inverseDynamics: data.f[i] (force of link i-1 on link i, frame i-1) and
-// data.r[i] = S_i^T tau_i (constraint torque about pin_i, frame i-1).
 template <class S>
 void jointReactions(const Model& model, DataTpl<S>& data);
-
-// Joint-space inertia matrix M(q) by the composite rigid body algorithm (one backward pass of
-// composite inertias, one forward projection per column).
-// Source: Featherstone (2008), Table 6.2 (CRBA). Writes the n x n matrix into `M`.
 template <class S, class VecQ>
 void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                 Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& M);
-
-// Kinetic energy sum(1/2 m |v|^2 + 1/2 w^T J w) and potential energy sum(m g z) of the arm.
 template <class S, class VecQ, class VecV>
 S kineticEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                 const Eigen::MatrixBase<VecV>& qd);
 template <class S, class VecQ>
 S potentialEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q);
+}  // namespace generic
+
+// double: compiled once in the library (see aba.hpp for the two forms).
+using ConstVectorRef = Eigen::Ref<const Eigen::VectorXd>;
+const Eigen::VectorXd& inverseDynamics(const Model& model, Data& data, const ConstVectorRef& q, const ConstVectorRef& qd,
+                                       const ConstVectorRef& qdd);
+void jointReactions(const Model& model, Data& data);
+void massMatrix(const Model& model, Data& data, const ConstVectorRef& q, Eigen::MatrixXd& M);
+double kineticEnergy(const Model& model, Data& data, const ConstVectorRef& q, const ConstVectorRef& qd);
+double potentialEnergy(const Model& model, Data& data, const ConstVectorRef& q);
+
+// Other scalars (the accelerations may be of another scalar type than the data: a double qdd
+// with Jet data differentiates at fixed accelerations).
+template <class S, class VecQ, class VecV, class VecA>
+  requires(!std::is_same_v<S, double>)
+inline const typename DataTpl<S>::VecX& inverseDynamics(const Model& model, DataTpl<S>& data,
+                                                        const Eigen::MatrixBase<VecQ>& q,
+                                                        const Eigen::MatrixBase<VecV>& qd,
+                                                        const Eigen::MatrixBase<VecA>& qdd) {
+  return generic::inverseDynamics(model, data, q, qd, qdd);
+}
+template <class S>
+  requires(!std::is_same_v<S, double>)
+inline void jointReactions(const Model& model, DataTpl<S>& data) {
+  generic::jointReactions(model, data);
+}
+template <class S, class VecQ>
+  requires(!std::is_same_v<S, double>)
+inline void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
+                       Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>& M) {
+  generic::massMatrix(model, data, q, M);
+}
+template <class S, class VecQ, class VecV>
+  requires(!std::is_same_v<S, double>)
+inline S kineticEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
+                       const Eigen::MatrixBase<VecV>& qd) {
+  return generic::kineticEnergy(model, data, q, qd);
+}
+template <class S, class VecQ>
+  requires(!std::is_same_v<S, double>)
+inline S potentialEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
+  return generic::potentialEnergy(model, data, q);
+}
 
 }  // namespace armopt::dynamics
 

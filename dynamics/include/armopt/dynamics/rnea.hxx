@@ -14,6 +14,8 @@ inline void addScaled(Eigen::Matrix<S, 6, 1>& a, const Eigen::Matrix<double, 6, 
 }
 }  // namespace detail
 
+namespace generic {
+
 // Flattened: GCC otherwise leaves the small Eigen kernels inside each ceres::Jet operation out of
 // line (a call and ~40 instructions per Jet product, three quarters of a Jet RNEA's time).
 template <class S, class VecQ, class VecV, class VecA>
@@ -104,7 +106,7 @@ void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<Ve
   // M_ij = S_i^T Ic_j S_j for i <= j. They are kept compact, about the world origin:
   // Ic = [Jc, h^; -h^, mc 1] with Jc = sum (Jw + m (|c|^2 1 - c c^T)), h = sum m c, mc = sum m,
   // so Ic [z; v] = [Jc z + h x v; mc v - h x z] costs a few dozen products, not a 6x6 one.
-  worldPlacements(model, data, q);
+  generic::worldPlacements(model, data, q);
   Mat3 Jc = Mat3::Zero();
   Vec3 h = Vec3::Zero();
   S mc(0);
@@ -135,7 +137,7 @@ void massMatrix(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<Ve
 template <class S, class VecQ, class VecV>
 S kineticEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q,
                 const Eigen::MatrixBase<VecV>& qd) {
-  forwardKinematics(model, data, q, qd);
+  generic::forwardKinematics(model, data, q, qd);
   S T(0);
   for (int i = 0; i < data.n; ++i)
     T += S(0.5) * (data.mass[i] * data.v[i].squaredNorm() + data.w[i].dot(data.inertia[i].cwiseProduct(data.w[i])));
@@ -144,10 +146,11 @@ S kineticEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<Ve
 
 template <class S, class VecQ>
 S potentialEnergy(const Model& model, DataTpl<S>& data, const Eigen::MatrixBase<VecQ>& q) {
-  forwardKinematics(model, data, q);
+  generic::forwardKinematics(model, data, q);
   S V(0);
   for (int i = 0; i < data.n; ++i) V += data.mass[i] * S(model.gravity) * data.o_in0[i].z();
   return V;
 }
 
+}  // namespace generic
 }  // namespace armopt::dynamics
