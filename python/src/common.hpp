@@ -43,7 +43,7 @@ class Vec {
   Eigen::Index size() const { return size_; }
 
  private:
-  Array array_;
+  py::object array_;  // keeps the data alive (a null handle until set: no empty array is made)
   const double* data_ = nullptr;
   Eigen::Index size_ = 0;
 };
@@ -59,7 +59,7 @@ class Mat {
   Eigen::Index cols() const { return cols_; }
 
  private:
-  Array array_;
+  py::object array_;
   const double* data_ = nullptr;
   Eigen::Index rows_ = 0, cols_ = 0;
 };

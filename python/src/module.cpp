@@ -51,11 +51,12 @@ Array toArray(py::handle obj, const char* name, const std::function<std::string(
 
 Vec::Vec(py::handle obj, const char* name, Eigen::Index size, bool allow_nonfinite) {
   auto shape = [size] { return size >= 0 ? "(" + std::to_string(size) + ",)" : std::string("(n,)"); };
-  array_ = toArray(obj, name, [&] { return "a 1-D float64 array of shape " + shape(); });
-  if (array_.ndim() != 1 || (size >= 0 && array_.shape(0) != size))
-    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(array_));
-  data_ = array_.data();
-  size_ = array_.shape(0);
+  Array a = toArray(obj, name, [&] { return "a 1-D float64 array of shape " + shape(); });
+  if (a.ndim() != 1 || (size >= 0 && a.shape(0) != size))
+    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(a));
+  data_ = a.data();
+  size_ = a.shape(0);
+  array_ = std::move(a);
   if (!allow_nonfinite) requireFinite(data_, size_, name);
 }
 
@@ -64,12 +65,13 @@ Mat::Mat(py::handle obj, const char* name, Eigen::Index rows, Eigen::Index cols,
     auto dim = [](Eigen::Index d, const char* any) { return d >= 0 ? std::to_string(d) : std::string(any); };
     return "(" + dim(rows, "m") + ", " + dim(cols, "n") + ")";
   };
-  array_ = toArray(obj, name, [&] { return "a 2-D float64 array of shape " + shape(); });
-  if (array_.ndim() != 2 || (rows >= 0 && array_.shape(0) != rows) || (cols >= 0 && array_.shape(1) != cols))
-    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(array_));
-  data_ = array_.data();
-  rows_ = array_.shape(0);
-  cols_ = array_.shape(1);
+  Array a = toArray(obj, name, [&] { return "a 2-D float64 array of shape " + shape(); });
+  if (a.ndim() != 2 || (rows >= 0 && a.shape(0) != rows) || (cols >= 0 && a.shape(1) != cols))
+    throw py::value_error(std::string(name) + ": expected shape " + shape() + ", got " + shapeText(a));
+  data_ = a.data();
+  rows_ = a.shape(0);
+  cols_ = a.shape(1);
+  array_ = std::move(a);
   if (!allow_nonfinite) requireFinite(data_, rows_ * cols_, name);
 }
 
