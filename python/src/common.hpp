@@ -68,6 +68,9 @@ class Mat {
 Eigen::VectorXd optionalVector(py::handle obj, const char* name, Eigen::Index size = -1);
 Eigen::MatrixXd optionalMatrix(py::handle obj, const char* name, Eigen::Index rows = -1, Eigen::Index cols = -1);
 
+// A number (Python or NumPy scalar, not a bool), as opposed to a sequence or an array.
+bool isScalar(py::handle obj);
+
 // A copy of a vector as a new 1-D array.
 py::array_t<double> copyVector(const Eigen::Ref<const Eigen::VectorXd>& v);
 

@@ -186,12 +186,12 @@ void bindControl(py::module_& m) {
         ac::EquilibriumDesignOptions o;
         if (!u.is_none()) o.u_equilibrium = Vec(u, "u", n).vector();
         if (!dt.is_none()) o.period = dt.cast<double>();
-        if (!q.is_none()) o.q_diagonal = (py::isinstance<py::float_>(q) || py::isinstance<py::int_>(q))
+        if (!q.is_none()) o.q_diagonal = isScalar(q)
                                               ? Eigen::VectorXd::Constant(1, q.cast<double>()) : Vec(q, "q").vector();
-        if (!r.is_none()) o.r_diagonal = (py::isinstance<py::float_>(r) || py::isinstance<py::int_>(r))
+        if (!r.is_none()) o.r_diagonal = isScalar(r)
                                               ? Eigen::VectorXd::Constant(1, r.cast<double>()) : Vec(r, "r").vector();
         if (!bounds_u.is_none()) {
-          if (py::isinstance<py::float_>(bounds_u) || py::isinstance<py::int_>(bounds_u)) {
+          if (isScalar(bounds_u)) {
             o.u_max = Eigen::VectorXd::Constant(n, bounds_u.cast<double>());
             o.u_min = -o.u_max;
           } else {

@@ -76,8 +76,7 @@ ModelPtr withParameters(const ModelHandle& h, py::object densities, py::object f
     for (int i = 0; i < n; ++i) m.links[i].density = d.map()[i];
   }
   if (!friction.is_none()) {
-    const bool scalar = py::isinstance<py::float_>(friction) || py::isinstance<py::int_>(friction);
-    const Vec k(scalar ? py::object(py::make_tuple(friction)) : friction, "friction");
+    const Vec k(isScalar(friction) ? py::object(py::make_tuple(friction)) : friction, "friction");
     if (k.size() != 1 && k.size() != n)
       throw py::value_error("friction: expected 1 (shared) or " + std::to_string(n) + " (per joint) entries, got " +
                             std::to_string(k.size()));

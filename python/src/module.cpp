@@ -85,6 +85,11 @@ Eigen::MatrixXd optionalMatrix(py::handle obj, const char* name, Eigen::Index ro
   return Mat(obj, name, rows, cols).matrix();
 }
 
+bool isScalar(py::handle obj) {
+  return PyNumber_Check(obj.ptr()) && !PySequence_Check(obj.ptr()) && !PyBool_Check(obj.ptr()) &&
+         !py::isinstance<py::array>(obj);
+}
+
 py::array_t<double> copyVector(const Eigen::Ref<const Eigen::VectorXd>& v) {
   py::array_t<double> a(v.size());
   std::copy(v.data(), v.data() + v.size(), a.mutable_data());

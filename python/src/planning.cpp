@@ -117,7 +117,7 @@ std::string fitArgument(py::handle fit) {
 
 Eigen::MatrixXd boundsArgument(py::handle b, int n, const char* name) {
   if (b.is_none()) return {};
-  if (py::isinstance<py::float_>(b) || py::isinstance<py::int_>(b)) {
+  if (isScalar(b)) {
     const double h = b.cast<double>();
     if (!(h > 0.0) || !std::isfinite(h)) throw py::value_error(std::string(name) + ": a symmetric bound must be > 0");
     Eigen::MatrixXd m(n, 2);

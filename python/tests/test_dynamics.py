@@ -53,6 +53,8 @@ def test_with_parameters_is_a_changed_copy():
     np.testing.assert_array_equal(m2.densities, [2970.0, 2700.0, 1000.0])
     np.testing.assert_array_equal(m2.friction, [0.35])
     np.testing.assert_array_equal(m.with_parameters(friction=[0.1, 0.2, 0.3]).friction, [0.1, 0.2, 0.3])
+    np.testing.assert_array_equal(m.with_parameters(friction=np.float32(0.5)).friction, [0.5])
+    np.testing.assert_array_equal(m.with_parameters(friction=np.int64(1)).friction, [1.0])
     ref = Arm(m2.to_dict())
     q, qd, u = np.array([0.3, 0.2, -0.1]), np.array([1.0, 0.0, -1.0]), np.zeros(3)
     assert rel(armopt.forward_dynamics(m2, q, qd, u), ref.forward(q, qd, u)[0]) < 1e-12
