@@ -85,7 +85,9 @@ std::string pythonToJsonText(py::handle obj);
 
 // The model as Python sees it: immutable, shared by the objects made from it (a DifferentiableStep
 // keeps a reference to its Model), with one workspace for the fast calls. The workspace is used
-// only while the GIL is held, so calls from several Python threads never share it at once.
+// only while the GIL is held and with no Python code run in between (every Python object of a
+// call is made before or after: python/src/dynamics.cpp), so calls from several Python threads
+// never share it at once.
 struct ModelHandle {
   explicit ModelHandle(dynamics::Model m);
   std::shared_ptr<const dynamics::Model> model;

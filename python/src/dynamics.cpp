@@ -41,6 +41,17 @@ struct StepHandle {
   ad::DifferentiableStep step;
 };
 
+// A new 1-D array of n entries filled from what compute() returns. The array is made first: making
+// a Python object may run Python code (a collection) that lets another thread use the model's
+// workspace, so the workspace is used only between here and the copy, with no Python in between.
+template <class F>
+py::array_t<double> intoNewArray(Eigen::Index n, F&& compute) {
+  py::array_t<double> out(n);
+  const auto& v = compute();
+  std::copy(v.data(), v.data() + n, out.mutable_data());
+  return out;
+}
+
 ad::StepOptions stepOptions(const std::string& method, const std::string& path, bool friction_per_joint) {
   ad::StepOptions o;
   o.method = ad::derivativeMethodFromString(method);
@@ -180,7 +191,7 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       [](const ModelHandle& h, py::object q, py::object qd, py::object u) {
         const int n = h.model->nq();
         const Vec Q(q, "q", n), QD(qd, "qd", n), U(u, "u", n);
-        return copyVector(ad::aba(*h.model, h.data(), Q.map(), QD.map(), U.map()));
+        return intoNewArray(n, [&] { return ad::aba(*h.model, h.data(), Q.map(), QD.map(), U.map()); });
       },
       py::arg("model").none(false), py::arg("q"), py::arg("qd"), py::arg("u"),
       "Joint accelerations qdd (rad/s^2) of M(q) qdd + b(q, qd) = u - k qd at angles q (rad), velocities qd "
@@ -217,7 +228,7 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       [](const ModelHandle& h, py::object q, py::object qd, py::object qdd) {
         const int n = h.model->nq();
         const Vec Q(q, "q", n), QD(qd, "qd", n), A(qdd, "qdd", n);
-        return copyVector(ad::inverseDynamics(*h.model, h.data(), Q.map(), QD.map(), A.map()));
+        return intoNewArray(n, [&] { return ad::inverseDynamics(*h.model, h.data(), Q.map(), QD.map(), A.map()); });
       },
       py::arg("model").none(false), py::arg("q"), py::arg("qd"), py::arg("qdd"),
       "Motor torques u (N m) that give accelerations qdd (rad/s^2) at q (rad), qd (rad/s), friction included: "
@@ -282,14 +293,17 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       [](const ModelHandle& h, py::object q, py::object qd) {
         const int n = h.model->nq();
         const Vec Q(q, "q", n);
-        ad::Data& d = h.data();
         std::optional<Vec> QD;
-        if (qd.is_none())
-          ad::forwardKinematics(*h.model, d, Q.map());
-        else
-          ad::forwardKinematics(*h.model, d, Q.map(), QD.emplace(qd, "qd", n).map());
+        if (!qd.is_none()) QD.emplace(qd, "qd", n);
+        // Every Python object first: an allocation may run Python code (a collection) that lets
+        // another thread use this model's workspace, so it is used only after them.
         Kinematics k;
-        py::array_t<double> rotations({n, 3, 3}), positions({n, 3}), joints({n, 3});
+        py::array_t<double> rotations({n, 3, 3}), positions({n, 3}), joints({n, 3}), omega({n, 3}), velocity({n, 3});
+        ad::Data& d = h.data();
+        if (QD)
+          ad::forwardKinematics(*h.model, d, Q.map(), QD->map());
+        else
+          ad::forwardKinematics(*h.model, d, Q.map());
         auto R = rotations.mutable_unchecked<3>();
         auto o = positions.mutable_unchecked<2>();
         auto j = joints.mutable_unchecked<2>();
@@ -305,7 +319,6 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
         k.positions = positions;
         k.joint_positions = joints;
         if (QD) {
-          py::array_t<double> omega({n, 3}), velocity({n, 3});
           auto w = omega.mutable_unchecked<2>();
           auto v = velocity.mutable_unchecked<2>();
           for (int i = 0; i < n; ++i)
@@ -327,8 +340,10 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
         if (link < 0 || link >= n)
           throw py::index_error("link: expected 0 .. " + std::to_string(n - 1) + " (0-based), got " + std::to_string(link));
         const Vec Q(q, "q", n), P(point, "point", 3);
-        ad::forwardKinematics(*h.model, h.data(), Q.map());
-        return copyVector(ad::bodyPoint(h.data(), link, Eigen::Vector3d(P.map())));
+        return intoNewArray(3, [&] {
+          ad::forwardKinematics(*h.model, h.data(), Q.map());
+          return Eigen::Vector3d(ad::bodyPoint(h.data(), link, Eigen::Vector3d(P.map())));
+        });
       },
       py::arg("model").none(false), py::arg("q"), py::arg("link"), py::arg("point"),
       "World position (m) of a point fixed in link `link` (0-based), given in that link's frame (m, from its "
