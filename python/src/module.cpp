@@ -127,7 +127,11 @@ PYBIND11_MODULE(_armopt, m) {
   m.doc() = "armopt's C++ libraries (python/armopt/__init__.py documents the package).";
   // IntegrationError (an integration that cannot finish) is a RuntimeError with the library's
   // message; std::invalid_argument becomes ValueError by pybind11's own translation.
-  pybind11::register_exception<armopt::core::IntegrationError>(m, "IntegrationError", PyExc_RuntimeError);
+  auto& integration_error =
+      pybind11::register_exception<armopt::core::IntegrationError>(m, "IntegrationError", PyExc_RuntimeError);
+  integration_error.attr("__doc__") =
+      "An adaptive integration could not finish (too many steps, or the step size underflowed: a stiff, "
+      "singular or diverging run); the message gives the time reached.";
   ap::bindDynamics(m);
   ap::bindPlanning(m);
   ap::bindControl(m);

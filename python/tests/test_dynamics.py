@@ -213,3 +213,15 @@ def test_model_errors_name_the_key():
     with pytest.raises(ValueError, match=r"links\[1\]\.size\[0\] \(link 2\): must be positive"):
         armopt.Model.from_json(json.dumps(d))
     assert armopt.Model.from_json(armopt.Model.default_arm().to_dict()).nq == 3
+
+
+def test_stubs_and_docstrings_cover_the_module():
+    import re
+    import armopt._armopt as ext
+    stub = open(os.path.join(os.path.dirname(armopt.__file__), "_armopt.pyi")).read()
+    stubbed = set(re.findall(r"^(?:def|class) (\w+)", stub, re.M))
+    public = {n for n in dir(ext) if not n.startswith("_")}
+    assert public == stubbed, (public - stubbed, stubbed - public)
+    for name in public:
+        assert getattr(ext, name).__doc__, name
+        assert hasattr(armopt, name), name
