@@ -178,7 +178,7 @@ TEST(Model, AxesOfAnyMagnitudeAreNormalized) {
       {{5e-324, 0, 0}, {1, 0, 0}},  // the smallest subnormal
   };
   for (const auto& [given, unit] : cases) {
-    Eigen::Vector3d axis;
+    Eigen::Vector3d axis = Eigen::Vector3d::Zero();
     ASSERT_NO_THROW(axis = axisOf(given)) << given.transpose();
     EXPECT_LE((axis - unit).norm(), 2e-16) << given.transpose();
   }

@@ -34,8 +34,10 @@ void writeTrajectory(const std::string& path, const oc::Trajectory& tr, int n) {
 
 oc::Trajectory readTrajectory(const std::string& path, int n, const core::CsvOptions& options) {
   const core::Table table = core::readCsv(path, options);
-  if (table.has("q" + std::to_string(n + 1)))
-    throw std::invalid_argument(path + ": has a column q" + std::to_string(n + 1) + " but the model has " +
+  std::string extra_column = "q";  // appended, not "q" + ...: GCC 12 warns falsely (-Wrestrict) on that
+  extra_column += std::to_string(n + 1);
+  if (table.has(extra_column))
+    throw std::invalid_argument(path + ": has a column " + extra_column + " but the model has " +
                                 std::to_string(n) + " joints (is it the trajectory of another model?)");
   if (table.rows() < 2)
     throw std::invalid_argument(path + ": a trajectory needs at least two rows, has " + std::to_string(table.rows()));
