@@ -46,6 +46,12 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 target_link_libraries(armopt_python PRIVATE
   armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
+# The static libraries' symbols stay inside the module: without this every call between their
+# functions goes through the PLT (they would be interposable exports of a shared object), which
+# made optimize measurably slower than in the armopt executable.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang" AND NOT BUILD_SHARED_LIBS)
+  target_link_options(armopt_python PRIVATE -Wl,--exclude-libs,ALL)
+endif()
 
 # The pure-Python part, copied beside the module (re-copied whenever a file changes), and
 # armopt/_build.py: the interpreter and the NumPy the module was built for. An interpreter of the
