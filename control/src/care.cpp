@@ -36,28 +36,29 @@ bool isStable(Complex lambda, TimeDomain domain, double margin) {
 }
 
 // The smallest and largest singular values of M.
-template <class Matrix>
-std::pair<double, double> singularRange(const Matrix& M) {
-  const Eigen::JacobiSVD<Matrix> svd(M);
-  const Eigen::VectorXd s = svd.singularValues().real();
+std::pair<double, double> singularRange(const Eigen::MatrixXd& M) {
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
+  const Eigen::VectorXd& s = svd.singularValues();
   return {s[s.size() - 1], s[0]};
 }
 
 // The PBH matrix [A - lambda I, B] (or its transpose-stacked form, `stacked`: [A - lambda I; C]).
-// Real eigenvalues get a real matrix (a real SVD is several times cheaper than a complex one).
+// A complex M = X + iY is tested through its real form [X, -Y; Y, X], whose singular values are
+// those of M, each twice: one real SVD serves both cases, and no complex SVD is compiled.
 std::pair<double, double> pbhSingularRange(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                            const Eigen::Ref<const Eigen::MatrixXd>& other, Complex lambda,
                                            bool stacked) {
   const Eigen::Index n = A.rows(), k = stacked ? other.rows() : other.cols();
-  if (lambda.imag() == 0.0) {
-    Eigen::MatrixXd M(stacked ? n + k : n, stacked ? n : n + k);
-    const Eigen::MatrixXd shifted = A - lambda.real() * Eigen::MatrixXd::Identity(n, n);
-    M << shifted, other;  // the comma initializer places `other` below or beside, as M's shape says
-    return singularRange(M);
-  }
-  Eigen::MatrixXcd M(stacked ? n + k : n, stacked ? n : n + k);
-  const Eigen::MatrixXcd shifted = A.cast<Complex>() - lambda * Eigen::MatrixXcd::Identity(n, n);
-  M << shifted, other.cast<Complex>();
+  const Eigen::Index rows = stacked ? n + k : n, cols = stacked ? n : n + k;
+  Eigen::MatrixXd X(rows, cols);
+  const Eigen::MatrixXd shifted = A - lambda.real() * Eigen::MatrixXd::Identity(n, n);
+  X << shifted, other;  // the comma initializer places `other` below or beside, as X's shape says
+  if (lambda.imag() == 0.0) return singularRange(X);
+  // Y = Im M: -Im(lambda) on the diagonal of the A - lambda I block, zero elsewhere.
+  Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(rows, cols);
+  Y.topLeftCorner(n, n).diagonal().setConstant(-lambda.imag());
+  Eigen::MatrixXd M(2 * rows, 2 * cols);
+  M << X, -Y, Y, X;
   return singularRange(M);
 }
 
