@@ -13,5 +13,8 @@ target_link_libraries(armopt_app
 # A new command needs no edit here or in main.cpp.
 file(GLOB command_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/cmd_*.cpp)
 add_executable(armopt main.cpp ${command_sources})
+# The command files only parse options and print (the work is in the libraries, at the build
+# type's level): -O1 compiles them about a third faster, most of their time being CLI11's headers.
+target_compile_options(armopt PRIVATE -O1)
 target_link_libraries(armopt PRIVATE armopt::app armopt_warnings)
 install(TARGETS armopt RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

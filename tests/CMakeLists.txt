@@ -1,5 +1,10 @@
 include(GoogleTest)
 
+# The test files compile at -O1: what they test is the libraries, built at the release level;
+# their own code is checks and small reference computations, for which -O1 runs as fast as the
+# suite needs and compiles about a third faster than -O3 (tests are half the build).
+set(ARMOPT_TEST_OPTIMIZATION -O1 CACHE STRING "Optimization flag of the test files (the libraries keep the build type's)")
+
 # One test executable per module: every tests/<module>/test_*.cpp is part of it (a new file needs
 # no edit here). Tests run under ctest, one process per test case.
 function(armopt_module_tests module)
@@ -9,6 +14,7 @@ function(armopt_module_tests module)
   endif()
   add_executable(armopt_${module}_tests ${sources})
   target_link_libraries(armopt_${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main armopt_warnings)
+  target_compile_options(armopt_${module}_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
   target_include_directories(armopt_${module}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(armopt_${module}_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -29,6 +35,7 @@ if(identification_test_sources)
   target_link_libraries(armopt_identification_tests PRIVATE armopt::identification armopt::dynamics
     GTest::gtest GTest::gtest_main armopt_warnings)
   target_include_directories(armopt_identification_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_options(armopt_identification_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
   target_compile_definitions(armopt_identification_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
