@@ -62,6 +62,7 @@ endif()
 # The no-allocation proof links the library as built; it counts every heap allocation by
 # interposing malloc (tests/nomalloc/test_no_malloc.cpp says how).
 add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp)
+target_include_directories(armopt_nomalloc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(armopt_nomalloc_tests PRIVATE armopt::dynamics armopt::core GTest::gtest GTest::gtest_main
   armopt_warnings)
 gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)

@@ -20,62 +20,14 @@
 #include <filesystem>
 #include <fstream>
 
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void __libc_free(void*);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};
-std::atomic<long> g_allocations{0};
-inline void noteAllocation() {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-}
-}  // namespace
-
-extern "C" {
-void* malloc(std::size_t size) {
-  noteAllocation();
-  return __libc_malloc(size);
-}
-void* calloc(std::size_t count, std::size_t size) {
-  noteAllocation();
-  return __libc_calloc(count, size);
-}
-void* realloc(void* p, std::size_t size) {
-  noteAllocation();
-  return __libc_realloc(p, size);
-}
-void free(void* p) { __libc_free(p); }
-int posix_memalign(void** out, std::size_t alignment, std::size_t size) {
-  noteAllocation();
-  void* p = __libc_memalign(alignment, size);
-  if (p == nullptr) return ENOMEM;
-  *out = p;
-  return 0;
-}
-void* aligned_alloc(std::size_t alignment, std::size_t size) {
-  noteAllocation();
-  return __libc_memalign(alignment, size);
-}
-}
+#include "allocation_counter.hpp"  // this file is the control tests' one includer
 
 namespace {
 
 using namespace armopt::control;
 namespace dyn = armopt::dynamics;
 
-template <class F>
-long allocationsDuring(F&& f) {
-  const long before = g_allocations.load();
-  g_counting = true;
-  f();
-  g_counting = false;
-  return g_allocations.load() - before;
-}
+using armopt::test::allocationsDuring;
 
 ClosedLoopOptions noisyDelayed() {
   ClosedLoopOptions o;
