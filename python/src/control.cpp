@@ -122,9 +122,8 @@ ac::PlantDistribution fromFit(const ModelHandle& model, py::handle fit) {
   return ac::PlantDistribution::fromFitFile(*model.model, pathArgument(fit, "fit"));
 }
 
-}  // namespace
-
-void bindControl(py::module_& m) {
+// LQR of (A, B) and about an equilibrium of the arm (armopt lqr).
+void bindLqr(py::module_& m) {
   m.def(
       "linear_quadratic_regulator",
       [](py::object A, py::object B, py::object Q, py::object R) {
@@ -222,7 +221,10 @@ torque); dt: controller period (s) for the discrete design (exact zero-order hol
 continuous; bounds_u: torque saturation for the region of attraction (a number U = +-U, or nq x 2
 [lo, hi], N m); roa: samples per radius of the region-of-attraction estimate (0 = none), seed and
 threads of it. The GIL is released.)");
+}
 
+// The tracking reference of an optimized trajectory.
+void bindTrackingReference(py::module_& m) {
   py::class_<ReferenceHandle, std::shared_ptr<ReferenceHandle>>(m, "TrackingReference",
                                                                 "An optimized trajectory on the controller's ticks.")
       .def_property_readonly("rate", [](const ReferenceHandle& r) { return r.reference->rate(); }, "Hz.")
@@ -264,7 +266,10 @@ threads of it. The GIL is released.)");
       },
       py::arg("plan"), py::arg("trajectory") = py::none(), py::arg("rate") = 100.0,
       "The tracking reference of an optimize result (or of a problem file and its trajectory CSV) at `rate` Hz.");
+}
 
+// TVLQR gains along a reference.
+void bindTvlqr(py::module_& m) {
   py::class_<ac::Tvlqr, TvlqrPtr>(m, "Tvlqr", "Time-varying LQR gains along a reference (u_k = u_ff,k - K_k (x - x_ref,k)).")
       .def_readonly("period", &ac::Tvlqr::period, "s.")
       .def_readonly("t", &ac::Tvlqr::t, "Ticks t_k = k h, k = 0..N (s).")
@@ -298,7 +303,10 @@ threads of it. The GIL is released.)");
       py::arg("reference").none(false), py::arg("Q") = py::none(), py::arg("R") = py::none(), py::arg("Qf") = py::none(),
       "TVLQR along the reference (per-step weights; defaults Q = diag(100 per angle, 1 per velocity), R = I, "
       "Qf = the hold's S). The GIL is released.");
+}
 
+// One closed-loop run (track) and its log.
+void bindClosedLoop(py::module_& m) {
   py::class_<ac::ClosedLoopLog>(m, "ClosedLoopLog", "One row per tick (docs/formats.md, \"Closed-loop log\").")
       .def_readonly("t", &ac::ClosedLoopLog::t)
       .def_readonly("q", &ac::ClosedLoopLog::q)
@@ -353,7 +361,10 @@ controller: "tvlqr" (designed with Q, R), "lqr" (the hold's gain along the way),
 kd N m s/rad per joint), "open-loop", a Tvlqr from design_tvlqr, or a callable u = f(t, x_measured)
 sampled at the reference's rate. hold: s after T; sigma_q (rad), sigma_qd (rad/s): sensor noise
 (seeded); delay: whole periods. The GIL is released (a callable takes it for each call).)");
+}
 
+// Plant distributions and Monte Carlo batches.
+void bindMonteCarlo(py::module_& m) {
   py::class_<ac::PlantDistribution>(m, "PlantDistribution", "Plants around a model (densities, friction).")
       .def_static(
           "from_spread",
@@ -419,6 +430,16 @@ sampled at the reference's rate. hold: s after T; sigma_q (rad), sigma_qd (rad/s
       py::arg("sigma_q") = 0.0, py::arg("sigma_qd") = 0.0, py::arg("delay") = 0, py::arg("success_tolerance") = 0.02,
       "Closed loops of `controller` (as track) on `plants` plants drawn from `distribution` (plant i from seed + i), "
       "on `threads` threads (0 = every core; the result does not depend on it). The GIL is released.");
+}
+
+}  // namespace
+
+void bindControl(py::module_& m) {
+  bindLqr(m);
+  bindTrackingReference(m);
+  bindTvlqr(m);
+  bindClosedLoop(m);
+  bindMonteCarlo(m);
 }
 
 }  // namespace armopt::python

@@ -125,9 +125,8 @@ ad::Input simulationInput(py::handle inputs, int n) {
   return ad::Input::zeroOrderHold(table.map().col(0), table.map().rightCols(n));
 }
 
-}  // namespace
-
-void bindDynamics(py::module_& m) {
+// Model: loading, the JSON form, the parameters and a changed copy.
+void bindModel(py::module_& m) {
   py::class_<ModelHandle, ModelPtr>(m, "Model", R"(An arm model: a serial chain of revolute joints and prism links (SI units).
 
 Immutable: with_parameters() returns a changed copy. docs/formats.md gives the JSON format.)")
@@ -185,7 +184,10 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       .def("__repr__", [](const ModelHandle& h) {
         return "<armopt.Model '" + h.model->name + "' with " + std::to_string(h.model->nq()) + " joints>";
       });
+}
 
+// The algorithms at one state: forward, constraint and inverse dynamics, the mass matrix, energies.
+void bindRigidBodyAlgorithms(py::module_& m) {
   m.def(
       "forward_dynamics",
       [](const ModelHandle& h, py::object q, py::object qd, py::object u) {
@@ -279,7 +281,10 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
         return ad::potentialEnergy(*h.model, h.data(), Vec(q, "q", h.model->nq()).map());
       },
       py::arg("model").none(false), py::arg("q"), "Potential energy sum(m g z) (J) at q (rad).");
+}
 
+// Forward kinematics of the link frames and of body points.
+void bindKinematics(py::module_& m) {
   py::class_<Kinematics>(m, "Kinematics", "Result of forward_kinematics (world frame 0, m, rad/s).")
       .def_readonly("rotations", &Kinematics::rotations, "(nq, 3, 3): R_i^0, link i's frame in the world.")
       .def_readonly("positions", &Kinematics::positions, "(nq, 3): o_i^0, link i's centre of mass (m).")
@@ -348,7 +353,10 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       py::arg("model").none(false), py::arg("q"), py::arg("link"), py::arg("point"),
       "World position (m) of a point fixed in link `link` (0-based), given in that link's frame (m, from its "
       "centre of mass), at q (rad).");
+}
 
+// DifferentiableStep: f, one RK4 step and their Jacobians.
+void bindStep(py::module_& m) {
   py::class_<StepHandle, std::shared_ptr<StepHandle>>(m, "DifferentiableStep", R"(The arm's dynamics as a differentiable function.
 
 f(x, u) = (qd, qdd) with x = (q, qd) (rad, rad/s) and u (N m); Phi(x, u, h) one RK4 step of h
@@ -433,7 +441,10 @@ method: "jet" (exact, ceres::Jet through the RNEA identity; the default here), "
           },
           py::arg("x"), py::arg("u"), py::arg("h"), py::arg("parameters") = false,
           "(x+, Phi_x, Phi_u) of one RK4 step of h seconds, and Phi_p (nx x np) with parameters=True.");
+}
 
+// simulate and its log.
+void bindSimulation(py::module_& m) {
   py::class_<ad::SimulationLog>(m, "SimulationLog", "A simulated run: one row per sample (read-only arrays).")
       .def_readonly("t", &ad::SimulationLog::t, "Sample times (s).")
       .def_readonly("q", &ad::SimulationLog::q, "samples x nq angles (rad), noise included.")
@@ -483,6 +494,16 @@ Tables are held from each row to the next. DOPRI5 at rtol (atol = rtol / 100); n
 noise_qd (rad/s) are iid Gaussian added to the record (seeded). The GIL is released.)");
   m.def("sample_times", &ad::sampleTimes, py::arg("duration"), py::arg("rate"),
         "t_k = k / rate (s), k = 0 .. floor(duration rate + 1e-9), the last exactly duration when it falls on one.");
+}
+
+}  // namespace
+
+void bindDynamics(py::module_& m) {
+  bindModel(m);
+  bindRigidBodyAlgorithms(m);
+  bindKinematics(m);
+  bindStep(m);
+  bindSimulation(m);
 }
 
 }  // namespace armopt::python

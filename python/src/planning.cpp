@@ -128,9 +128,8 @@ Eigen::MatrixXd boundsArgument(py::handle b, int n, const char* name) {
   return Mat(b, name, n, 2).matrix();
 }
 
-}  // namespace
-
-void bindPlanning(py::module_& m) {
+// optimize and its result.
+void bindOptimize(py::module_& m) {
   py::class_<OptimizeResult, std::shared_ptr<OptimizeResult>>(m, "OptimizeResult",
                                                               "The result of optimize (the summary JSON as .summary).")
       .def_property_readonly("success", [](const OptimizeResult& r) { return r.report.result.success; },
@@ -228,7 +227,10 @@ perturbed starts; ipopt: extra Ipopt options {name: value}; guess: a trajectory 
 (its .duals.json beside it is used when it fits). A failed solve returns success == False. The
 GIL is released; calls from several threads run one at a time (Ipopt with sequential MUMPS is not
 thread-safe).)");
+}
 
+// identify and its fit.
+void bindIdentify(py::module_& m) {
   py::class_<FitHandle, std::shared_ptr<FitHandle>>(m, "Fit", "The result of identify (docs/formats.md, \"Fit JSON\").")
       .def_property_readonly("parameters", [](const FitHandle& f) { return f.fit.parameters; },
                              "Names of the fitted parameters (density<i> 1-based, friction or friction<i>).")
@@ -299,7 +301,10 @@ or a dict/object with t (s), q (rad), u (N m) and optionally qd (rad/s) arrays. 
 "friction:per-joint", "densities", "density1,density3", ...; loss: "squared" or "huber"; sigma_q
 (rad), sigma_qd (rad/s): noise levels (None: estimated); columns: "t=time,u1=tau1" to map a lab's
 names; velocities=False fits the angles alone. The model gives the start's geometry and the values not fitted. The GIL is released.)");
+}
 
+// design_excitation and its input.
+void bindExcitation(py::module_& m) {
   py::class_<ai::ExcitationResult>(m, "Excitation", "The result of design_excitation (held torques to apply).")
       .def_readonly("t", &ai::ExcitationResult::t, "Sample times (s).")
       .def_readonly("u", &ai::ExcitationResult::u, "samples x nq torques (N m), each held to the next sample.")
@@ -368,6 +373,14 @@ for `duration` s that minimises the predicted uncertainty of the fitted paramete
 log det, "a": trace). bounds_u (N m), bounds_qd (rad/s): a number b (= +-b) or an nq x 2 array of
 [lo, hi]; defaults +-10 N m and +-2 pi rad/s. x0: the start (default at rest, hanging). sigma_q
 (rad), sigma_qd (rad/s; 0 = angles only): the experiment's noise. The GIL is released.)");
+}
+
+}  // namespace
+
+void bindPlanning(py::module_& m) {
+  bindOptimize(m);
+  bindIdentify(m);
+  bindExcitation(m);
 }
 
 }  // namespace armopt::python
