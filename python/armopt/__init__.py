@@ -25,6 +25,14 @@ Control (armopt::control)
     tracking_reference(optimize_result, rate=100), design_tvlqr(reference, Q=, R=, Qf=)
     track(plant, reference, controller="tvlqr" | "lqr" | "pd" | "open-loop" | Tvlqr | callable)
     PlantDistribution.from_spread / .from_fit, monte_carlo(distribution, reference, ...)
+    track_trajectory(plan, trajectory=None, plant=None, controller=, monte_carlo=, ...) -> TrackResult
+        `armopt track` as one call: .summary, .report(), .to_csv, .write_summary, .write_gains
+    continuous_algebraic_riccati_equation(A, B, Q, R), discrete_algebraic_riccati_equation(...)
+        -> RiccatiSolution (.S, .relative_residual); care_residual, dare_residual,
+        solve_continuous_lyapunov(A, C), solve_discrete_lyapunov(A, C)
+    PeriodMap(model): .map(x, u, h), .jacobians(x, u, h) -> (x_next, A, B)   exact ZOH flow
+    region_of_attraction(model, lqr_design, bounds_u=, samples=, ...) -> RegionOfAttraction,
+        final_deviations(model, lqr_design, radius), sample_direction(seed, index, nq)
 
 Arguments: vectors are 1-D float64 arrays (lists are converted; float64 C-contiguous arrays are
 used in place), matrices 2-D. A wrong shape or a NaN raises ValueError naming the argument and
@@ -34,11 +42,12 @@ IntegrationError (a RuntimeError). A solver that fails is not an exception: opti
 success == False.
 
 Threads: the GIL is released in simulate, optimize, identify, design_excitation, lqr,
-design_tvlqr, track and monte_carlo, so they run in parallel from Python threads, each call on its
-own workspace. Two exceptions: optimize calls serialise on a lock (Ipopt with Debian's
-sequential MUMPS is not thread-safe), and a DifferentiableStep object holds its own workspace:
-use one per thread. optimize's parallel starts fork processes; from Python threads=1 is the
-default (forking a multithreaded interpreter is risky), ask for more with threads=.
+design_tvlqr, track, monte_carlo, track_trajectory, region_of_attraction, final_deviations and the
+Riccati solvers, so they run in parallel from Python threads, each call on its own workspace. Two
+exceptions: optimize calls serialise on a lock (Ipopt with Debian's sequential MUMPS is not
+thread-safe), and a DifferentiableStep or a PeriodMap object holds its own workspace: use one per
+thread. optimize's parallel starts fork processes; from Python threads=1 is the default (forking a
+multithreaded interpreter is risky), ask for more with threads=.
 
 Interpreter: the module is built for one Python (CMake's Python3_EXECUTABLE, by default Debian's
 /usr/bin/python3 with python3-numpy). Another interpreter of the same version that has no NumPy
@@ -78,16 +87,26 @@ from ._armopt import (  # noqa: F401
     Model,
     MonteCarloResult,
     OptimizeResult,
+    PeriodMap,
     PlantDistribution,
+    RegionOfAttraction,
+    RegionOfAttractionOptions,
+    RiccatiSolution,
     SimulationLog,
+    TrackResult,
     TrackingReference,
     Tvlqr,
     body_point,
+    care_residual,
     constraint_dynamics,
+    continuous_algebraic_riccati_equation,
+    dare_residual,
     design_excitation,
     design_tvlqr,
+    discrete_algebraic_riccati_equation,
     discrete_time_linear_quadratic_regulator,
     energy,
+    final_deviations,
     forward_dynamics,
     forward_kinematics,
     identify,
@@ -99,9 +118,14 @@ from ._armopt import (  # noqa: F401
     monte_carlo,
     optimize,
     potential_energy,
+    region_of_attraction,
+    sample_direction,
     sample_times,
     simulate,
+    solve_continuous_lyapunov,
+    solve_discrete_lyapunov,
     track,
+    track_trajectory,
     tracking_reference,
 )
 

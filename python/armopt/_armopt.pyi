@@ -304,3 +304,90 @@ def monte_carlo(distribution: PlantDistribution, reference: TrackingReference, c
                 R: Optional[ArrayLike] = None, kp: Optional[ArrayLike] = None, kd: Optional[ArrayLike] = None,
                 hold: float = 1.0, sigma_q: float = 0.0, sigma_qd: float = 0.0, delay: int = 0,
                 success_tolerance: float = 0.02) -> MonteCarloResult: ...
+
+Diagonal = Union[None, float, ArrayLike]
+
+class TrackResult:
+    controller: str
+    success: bool
+    nominal: ClosedLoopResult
+    gains: Optional[Tvlqr]
+    monte_carlo: Optional[MonteCarloResult]
+    reference: TrackingReference
+    plant_source: str
+    parameter_names: list[str]
+    nominal_parameters: Vector
+    design_seconds: float
+    summary: dict
+    def report(self) -> str: ...
+    def to_csv(self, path: Path) -> None: ...
+    def write_summary(self, path: Path) -> None: ...
+    def write_gains(self, path: Path) -> None: ...
+
+def track_trajectory(plan: Union[OptimizeResult, Path, str, dict],
+                     trajectory: Union[None, Path, OptimizeResult] = None, plant: Union[None, Model, Path] = None,
+                     controller: str = "tvlqr", rate: float = 100.0, hold: float = 1.0, q: Diagonal = None,
+                     r: Diagonal = None, qf: Diagonal = None, kp: Diagonal = None, kd: Diagonal = None,
+                     sigma_q: float = 0.0, sigma_qd: float = 0.0, delay: int = 0, seed: int = 0, sense: str = "x",
+                     monte_carlo: int = 0, spread: Union[None, str, dict] = None, from_fit: Optional[Path] = None,
+                     success_tolerance: float = 0.02, threads: int = 0) -> TrackResult: ...
+
+class RiccatiSolution:
+    S: Vector
+    relative_residual: float
+    iterations: int
+
+def continuous_algebraic_riccati_equation(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike,
+                                          method: str = "sign-function", refinement_steps: int = 2,
+                                          rank_tolerance: float = 1e-8, symmetry_tolerance: float = 1e-10,
+                                          convergence_tolerance: float = 1e-13, max_iterations: int = 200,
+                                          initial_gain: Optional[ArrayLike] = None) -> RiccatiSolution: ...
+def discrete_algebraic_riccati_equation(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike,
+                                        method: str = "doubling", rank_tolerance: float = 1e-8,
+                                        symmetry_tolerance: float = 1e-10, convergence_tolerance: float = 1e-13,
+                                        max_iterations: int = 200, initial_gain: Optional[ArrayLike] = None,
+                                        max_initial_steps: int = 10000) -> RiccatiSolution: ...
+def care_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: ArrayLike) -> float: ...
+def dare_residual(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, S: ArrayLike) -> float: ...
+def solve_continuous_lyapunov(A: ArrayLike, C: ArrayLike) -> Vector: ...
+def solve_discrete_lyapunov(A: ArrayLike, C: ArrayLike) -> Vector: ...
+
+class PeriodMap:
+    def __init__(self, model: Model, method: str = "extrapolation", rtol: float = 1e-11, atol: float = 1e-13,
+                 max_steps: int = 1000000) -> None: ...
+    model: Model
+    nx: int
+    nu: int
+    stats: dict
+    def map(self, x: ArrayLike, u: ArrayLike, h: float) -> Vector: ...
+    def jacobians(self, x: ArrayLike, u: ArrayLike, h: float) -> tuple[Vector, Vector, Vector]: ...
+
+class RegionOfAttractionOptions:
+    def __init__(self) -> None: ...
+    samples: int
+    success_fraction: float
+    horizon: float
+    convergence_tolerance: float
+    max_radius: float
+    radius_tolerance: float
+    seed: int
+    threads: int
+    rtol: float
+    atol: float
+    max_steps: int
+
+class RegionOfAttraction:
+    radius: float
+    fraction: float
+    failed_radius: float
+    failed_fraction: float
+    reached_max_radius: bool
+    trials: list[tuple[float, int, float]]
+    simulations: int
+    evaluations: int
+
+def region_of_attraction(model: Model, design: LqrDesign, bounds_u: Union[None, float, ArrayLike] = None,
+                         options: Optional[RegionOfAttractionOptions] = None, **fields) -> RegionOfAttraction: ...
+def final_deviations(model: Model, design: LqrDesign, radius: float, bounds_u: Union[None, float, ArrayLike] = None,
+                     options: Optional[RegionOfAttractionOptions] = None, **fields) -> Vector: ...
+def sample_direction(seed: int, index: int, nq: int) -> Vector: ...

@@ -1,17 +1,28 @@
 // Bindings of armopt::control (control/include/armopt/control/*.hpp): LQR at an equilibrium and
-// for (A, B), the tracking reference, TVLQR design, closed-loop runs and Monte Carlo over plants.
+// for (A, B), the tracking reference, TVLQR design, closed-loop runs and Monte Carlo over plants,
+// the Riccati and Lyapunov solvers, the period map, the region of attraction and `armopt track`
+// as one call (track.hpp). The MPC controller being added to control/ is not bound yet.
 #include "common.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <cctype>
+#include <limits>
+
+#include "armopt/arm_optimal_control/arm_dynamics.hpp"
 #include "armopt/arm_optimal_control/trajectory_file.hpp"
 #include "armopt/control/closed_loop.hpp"
 #include "armopt/control/controller.hpp"
 #include "armopt/control/equilibrium_design.hpp"
 #include "armopt/control/lqr.hpp"
 #include "armopt/control/monte_carlo.hpp"
+#include "armopt/control/period_map.hpp"
 #include "armopt/control/reference.hpp"
+#include "armopt/control/region_of_attraction.hpp"
+#include "armopt/control/riccati.hpp"
+#include "armopt/control/track.hpp"
 #include "armopt/control/tvlqr.hpp"
+#include "armopt/core/io.hpp"
 #include "results.hpp"
 
 namespace armopt::python {
@@ -120,6 +131,147 @@ ac::PlantDistribution fromFit(const ModelHandle& model, py::handle fit) {
   if (py::isinstance<py::dict>(fit))
     return ac::PlantDistribution::fromFit(*model.model, nlohmann::json::parse(pythonToJsonText(fit)));
   return ac::PlantDistribution::fromFitFile(*model.model, pathArgument(fit, "fit"));
+}
+
+// A square matrix argument: a (r, c) array with r != c is refused naming the shape.
+Mat squareMatrix(py::handle obj, const char* name) {
+  const Mat a(obj, name);
+  if (a.rows() != a.cols()) return Mat(obj, name, a.rows(), a.rows());  // raises, naming the shape
+  return a;
+}
+
+// (A, B, Q, R) of a Riccati equation, checked against each other's sizes.
+struct LinearQuadratic {
+  Eigen::MatrixXd A, B, Q, R;
+};
+LinearQuadratic linearQuadratic(py::handle A, py::handle B, py::handle Q, py::handle R) {
+  const Mat a = squareMatrix(A, "A");
+  const Mat b(B, "B", a.rows()), q(Q, "Q", a.rows(), a.rows()), r(R, "R", b.cols(), b.cols());
+  return {a.matrix(), b.matrix(), q.matrix(), r.matrix()};
+}
+
+// The options every Riccati solver shares, from the keyword arguments.
+void riccatiOptions(ac::RiccatiOptions& o, double rank_tolerance, double symmetry_tolerance,
+                    double convergence_tolerance, int max_iterations, py::handle initial_gain, const LinearQuadratic& s) {
+  o.rank_tolerance = rank_tolerance;
+  o.symmetry_tolerance = symmetry_tolerance;
+  o.convergence_tolerance = convergence_tolerance;
+  if (max_iterations < 1) throw py::value_error("max_iterations: must be >= 1");
+  o.max_iterations = max_iterations;
+  if (!initial_gain.is_none()) o.initial_gain = Mat(initial_gain, "initial_gain", s.B.cols(), s.A.rows()).matrix();
+}
+
+// The arm's period map with the model and the dynamics it refers to kept alive (PeriodMap keeps a
+// reference to its dynamics, ArmDynamics one to its model).
+struct PeriodMapHandle {
+  PeriodMapHandle(ModelPtr m, const ac::PeriodMapOptions& o) : model(std::move(m)), dynamics(*model->model), map(dynamics, o) {}
+  ModelPtr model;
+  aoc::ArmDynamics dynamics;
+  ac::PeriodMap map;
+};
+
+// RegionOfAttractionOptions from an options object (None: the defaults) and keyword arguments
+// naming its fields (an unknown name is refused, not ignored).
+ac::RegionOfAttractionOptions roaOptions(py::handle options, const py::kwargs& fields) {
+  py::object o = options.is_none() ? py::cast(ac::RegionOfAttractionOptions{})
+                                   : py::cast(options.cast<ac::RegionOfAttractionOptions>());
+  for (auto [k, v] : fields) {
+    if (!py::hasattr(o, k)) throw py::type_error("unexpected keyword argument '" + std::string(py::str(k)) + "'");
+    py::setattr(o, k, v);
+  }
+  return o.cast<ac::RegionOfAttractionOptions>();
+}
+
+// The saturation of a region-of-attraction run: None = the design's (+-inf where it had none), a
+// number U = +-U, or nq x 2 [lo, hi] (N m).
+std::pair<Eigen::VectorXd, Eigen::VectorXd> saturation(const ac::EquilibriumDesign& d, py::handle bounds_u) {
+  const Eigen::Index n = d.lqr.u_equilibrium.size();
+  if (bounds_u.is_none()) {
+    if (d.u_min.size() == n && d.u_max.size() == n) return {d.u_min, d.u_max};
+    const double inf = std::numeric_limits<double>::infinity();
+    return {Eigen::VectorXd::Constant(n, -inf), Eigen::VectorXd::Constant(n, inf)};
+  }
+  if (isScalar(bounds_u)) {
+    const double u = bounds_u.cast<double>();
+    return {Eigen::VectorXd::Constant(n, -u), Eigen::VectorXd::Constant(n, u)};
+  }
+  const Mat b(bounds_u, "bounds_u", n, 2);
+  return {b.map().col(0), b.map().col(1)};
+}
+
+// A diagonal argument: None (the default), a number (broadcast by the library) or a vector.
+Eigen::VectorXd diagonalArgument(py::handle v, const char* name) {
+  if (v.is_none()) return {};
+  if (isScalar(v)) return Eigen::VectorXd::Constant(1, v.cast<double>());
+  return Vec(v, name).vector();
+}
+
+// The library names the command line's options in its messages (control/src/track.cpp:
+// "--noise-q must be >= 0"); Python callers see their own keyword names instead.
+std::string pythonOptionNames(const std::string& message) {
+  static const std::pair<const char*, const char*> renamed[] = {
+      {"noise-qd", "sigma_qd"}, {"noise-q", "sigma_q"}, {"success-tol", "success_tolerance"},
+      {"gains-out", "write_gains"}, {"traj", "trajectory"}};
+  std::string out;
+  for (std::size_t i = 0; i < message.size();) {
+    if (message.compare(i, 2, "--") == 0 && i + 2 < message.size() && std::islower(static_cast<unsigned char>(message[i + 2]))) {
+      std::size_t j = i + 2;
+      while (j < message.size() && (std::islower(static_cast<unsigned char>(message[j])) || message[j] == '-')) ++j;
+      std::string name = message.substr(i + 2, j - i - 2);
+      bool done = false;
+      for (const auto& [cli, py] : renamed)
+        if (name == cli) {
+          name = py;
+          done = true;
+        }
+      if (!done)
+        for (char& c : name)
+          if (c == '-') c = '_';
+      out += name;
+      i = j;
+    } else {
+      out += message[i++];
+    }
+  }
+  return out;
+}
+
+// control::track's result with the problem it tracked (for the reference it hands out).
+struct TrackHandle {
+  std::shared_ptr<const aoc::ArmProblem> problem;
+  ac::TrackResult result;
+};
+
+// The plan of track_trajectory: an OptimizeResult (its problem and trajectory), or a problem (path,
+// dict or JSON text) with its trajectory (a CSV path or an OptimizeResult).
+std::pair<std::shared_ptr<const aoc::ArmProblem>, optimal_control::Trajectory> trackPlan(py::handle plan,
+                                                                                        py::handle trajectory) {
+  if (py::isinstance<OptimizeResult>(plan)) {
+    if (!trajectory.is_none())
+      throw py::value_error("trajectory: an OptimizeResult carries its trajectory; give trajectory=None");
+    const OptimizeResult& r = plan.cast<const OptimizeResult&>();
+    return {r.problem, r.report.result.trajectory};
+  }
+  auto problem = std::make_shared<const aoc::ArmProblem>(problemArgument(plan));
+  if (trajectory.is_none()) throw py::value_error("trajectory: a problem needs its trajectory (a CSV path or an OptimizeResult)");
+  if (py::isinstance<OptimizeResult>(trajectory))
+    return {problem, trajectory.cast<const OptimizeResult&>().report.result.trajectory};
+  return {problem, aoc::readTrajectory(pathArgument(trajectory, "trajectory"), problem->joints())};
+}
+
+std::optional<ac::PlantSpread> spreadArgument(py::handle spread) {
+  if (spread.is_none()) return std::nullopt;
+  if (py::isinstance<py::str>(spread)) return ac::parsePlantSpread(spread.cast<std::string>());
+  if (!py::isinstance<py::dict>(spread))
+    throw py::type_error("spread: expected a dict {\"density\": s, \"friction\": s} or \"density=s,friction=s\"");
+  ac::PlantSpread s{0.0, 0.0};  // a key not given is not varied, as in "density=0.05"
+  for (auto [k, v] : py::reinterpret_borrow<py::dict>(spread)) {
+    const std::string key = py::str(k);
+    if (key != "density" && key != "friction")
+      throw py::value_error("spread: unknown key \"" + key + "\" (density, friction: relative standard deviations)");
+    (key == "density" ? s.density : s.friction) = v.cast<double>();
+  }
+  return s;
 }
 
 // LQR of (A, B) and about an equilibrium of the arm (armopt lqr).
@@ -432,6 +584,404 @@ void bindMonteCarlo(py::module_& m) {
       "on `threads` threads (0 = every core; the result does not depend on it). The GIL is released.");
 }
 
+// The Riccati equations and the Lyapunov (Stein) equations of riccati.hpp.
+void bindRiccati(py::module_& m) {
+  py::class_<ac::RiccatiSolution>(m, "RiccatiSolution", "The stabilizing solution of an algebraic Riccati equation.")
+      .def_readonly("S", &ac::RiccatiSolution::S, "nx x nx, exactly symmetric.")
+      .def_readonly("relative_residual", &ac::RiccatiSolution::relative_residual,
+                    "care_residual / dare_residual of S (extended precision).")
+      .def_readonly("iterations", &ac::RiccatiSolution::iterations,
+                    "Sign-function (plus refinement), doubling or Newton iterations.")
+      .def("__repr__", [](const ac::RiccatiSolution& s) {
+        return "<armopt.RiccatiSolution " + std::to_string(s.S.rows()) + "x" + std::to_string(s.S.cols()) +
+               ", relative_residual " + core::formatNumber(s.relative_residual) + ">";
+      });
+  const ac::CareOptions care;
+  const ac::DareOptions dare;
+  m.def(
+      "continuous_algebraic_riccati_equation",
+      [](py::object A, py::object B, py::object Q, py::object R, const std::string& method, int refinement_steps,
+         double rank_tolerance, double symmetry_tolerance, double convergence_tolerance, int max_iterations,
+         py::object initial_gain) {
+        const LinearQuadratic s = linearQuadratic(A, B, Q, R);
+        ac::CareOptions o;
+        if (method == "newton")
+          o.method = ac::CareMethod::Newton;
+        else if (method != "sign-function")
+          throw py::value_error("method: expected \"sign-function\" or \"newton\", got \"" + method + "\"");
+        if (refinement_steps < 0) throw py::value_error("refinement_steps: must be >= 0");
+        o.refinement_steps = refinement_steps;
+        riccatiOptions(o, rank_tolerance, symmetry_tolerance, convergence_tolerance, max_iterations, initial_gain, s);
+        py::gil_scoped_release release;
+        return ac::continuousAlgebraicRiccatiEquation(s.A, s.B, s.Q, s.R, o);
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("method") = "sign-function",
+      py::arg("refinement_steps") = care.refinement_steps, py::arg("rank_tolerance") = care.rank_tolerance,
+      py::arg("symmetry_tolerance") = care.symmetry_tolerance,
+      py::arg("convergence_tolerance") = care.convergence_tolerance, py::arg("max_iterations") = care.max_iterations,
+      py::arg("initial_gain") = py::none(),
+      R"(The stabilizing S of A'S + S A - S B R^-1 B'S + Q = 0 (CARE) -> RiccatiSolution.
+
+Q = Q' >= 0, R = R' > 0, (A, B) stabilizable and (Q, A) detectable, checked first (PBH test at
+rank_tolerance); a refusal raises ValueError naming the condition and the eigenvalue. method:
+"sign-function" (Byers' scaled Newton iteration on the Hamiltonian, as Drake's
+ContinuousAlgebraicRiccatiEquation, then refinement_steps Newton corrections) or "newton"
+(Kleinman, from initial_gain (nu x nx, stabilizing) or a computed one). A non-converging iteration
+raises RuntimeError. control/include/armopt/control/riccati.hpp has the references. The GIL is
+released.)");
+  m.def(
+      "discrete_algebraic_riccati_equation",
+      [](py::object A, py::object B, py::object Q, py::object R, const std::string& method, double rank_tolerance,
+         double symmetry_tolerance, double convergence_tolerance, int max_iterations, py::object initial_gain,
+         int max_initial_steps) {
+        const LinearQuadratic s = linearQuadratic(A, B, Q, R);
+        ac::DareOptions o;
+        if (method == "newton")
+          o.method = ac::DareMethod::Newton;
+        else if (method != "doubling")
+          throw py::value_error("method: expected \"doubling\" or \"newton\", got \"" + method + "\"");
+        riccatiOptions(o, rank_tolerance, symmetry_tolerance, convergence_tolerance, max_iterations, initial_gain, s);
+        if (max_initial_steps < 1) throw py::value_error("max_initial_steps: must be >= 1");
+        o.max_initial_steps = max_initial_steps;
+        py::gil_scoped_release release;
+        return ac::discreteAlgebraicRiccatiEquation(s.A, s.B, s.Q, s.R, o);
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("method") = "doubling",
+      py::arg("rank_tolerance") = dare.rank_tolerance, py::arg("symmetry_tolerance") = dare.symmetry_tolerance,
+      py::arg("convergence_tolerance") = dare.convergence_tolerance, py::arg("max_iterations") = dare.max_iterations,
+      py::arg("initial_gain") = py::none(), py::arg("max_initial_steps") = dare.max_initial_steps,
+      R"(The stabilizing S of A'S A - S - A'S B (R + B'S B)^-1 B'S A + Q = 0 (DARE) -> RiccatiSolution.
+
+The same conditions and refusals as continuous_algebraic_riccati_equation. method: "doubling"
+(the structure-preserving doubling algorithm; A may be singular) or "newton" (Hewer, from
+initial_gain or the first stabilizing gain of the Riccati difference equation, at most
+max_initial_steps steps). The GIL is released.)");
+  m.def(
+      "care_residual",
+      [](py::object A, py::object B, py::object Q, py::object R, py::object S) {
+        const LinearQuadratic s = linearQuadratic(A, B, Q, R);
+        return ac::careResidual(s.A, s.B, s.Q, s.R, Mat(S, "S", s.A.rows(), s.A.rows()).matrix());
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("S"),
+      "||A'S + SA - SGS + Q||_F / (||A'S||_F + ||SA||_F + ||SGS||_F + ||Q||_F), G = B R^-1 B', in extended precision.");
+  m.def(
+      "dare_residual",
+      [](py::object A, py::object B, py::object Q, py::object R, py::object S) {
+        const LinearQuadratic s = linearQuadratic(A, B, Q, R);
+        return ac::dareResidual(s.A, s.B, s.Q, s.R, Mat(S, "S", s.A.rows(), s.A.rows()).matrix());
+      },
+      py::arg("A"), py::arg("B"), py::arg("Q"), py::arg("R"), py::arg("S"),
+      "The DARE's residual relative to its terms (as care_residual), in extended precision.");
+  m.def(
+      "solve_continuous_lyapunov",
+      [](py::object A, py::object C) {
+        const Mat a = squareMatrix(A, "A");
+        return ac::solveContinuousLyapunov(a.matrix(), Mat(C, "C", a.rows(), a.rows()).matrix());
+      },
+      py::arg("A"), py::arg("C"),
+      "X with A'X + X A + C = 0 (Bartels-Stewart; note the sign and transpose: scipy's solve_continuous_lyapunov(a, q) "
+      "solves a X + X a^H = q). ValueError when singular (lambda_i + conj(lambda_j) = 0).");
+  m.def(
+      "solve_discrete_lyapunov",
+      [](py::object A, py::object C) {
+        const Mat a = squareMatrix(A, "A");
+        return ac::solveDiscreteLyapunov(a.matrix(), Mat(C, "C", a.rows(), a.rows()).matrix());
+      },
+      py::arg("A"), py::arg("C"),
+      "X with A'X A - X + C = 0 (the Stein equation; scipy's solve_discrete_lyapunov(a, q) solves a X a^H - X + q = 0, "
+      "i.e. this with A = a'). ValueError when singular (lambda_i conj(lambda_j) = 1).");
+}
+
+// The arm's one-period map under a held input and its exact Jacobians (period_map.hpp).
+void bindPeriodMap(py::module_& m) {
+  const ac::PeriodMapOptions defaults;
+  py::class_<PeriodMapHandle, std::shared_ptr<PeriodMapHandle>>(m, "PeriodMap", R"(The arm's flow over one period h with u held.
+
+map(x, u, h) = Phi(x, u, h): the state (rad, rad/s) h seconds after x under the constant torque u
+(N m); jacobians(x, u, h) -> (x_next, A = dPhi/dx, B = dPhi/du) from the variational equations
+integrated with the state (exact to the integration tolerance, unlike one RK4 step's Jacobians).
+These are the A_k, B_k of design_tvlqr. method: "extrapolation" (Gragg-Bulirsch-Stoer, the
+default) or "dopri5" for the variational equations (map() always uses DOPRI5), at rtol, atol.
+Holds its workspaces: not shared between threads, each thread makes its own.)")
+      .def(py::init([](ModelPtr model, const std::string& method, double rtol, double atol, long max_steps) {
+             ac::PeriodMapOptions o;
+             if (method == "dopri5")
+               o.method = ac::PeriodMapMethod::Dopri5;
+             else if (method != "extrapolation")
+               throw py::value_error("method: expected \"extrapolation\" or \"dopri5\", got \"" + method + "\"");
+             if (!(rtol > 0.0 && rtol < 1.0)) throw py::value_error("rtol: must be in (0, 1)");
+             if (!(atol > 0.0)) throw py::value_error("atol: must be > 0");
+             if (max_steps < 1) throw py::value_error("max_steps: must be >= 1");
+             o.integrator.rtol = rtol;
+             o.integrator.atol = atol;
+             o.integrator.max_steps = max_steps;
+             return std::make_shared<PeriodMapHandle>(std::move(model), o);
+           }),
+           py::arg("model").none(false), py::arg("method") = "extrapolation", py::arg("rtol") = defaults.integrator.rtol,
+           py::arg("atol") = defaults.integrator.atol, py::arg("max_steps") = defaults.integrator.max_steps)
+      .def_property_readonly("model", [](const PeriodMapHandle& p) { return p.model; })
+      .def_property_readonly("nx", [](const PeriodMapHandle& p) { return p.map.nx(); })
+      .def_property_readonly("nu", [](const PeriodMapHandle& p) { return p.map.nu(); })
+      .def(
+          "map",
+          [](PeriodMapHandle& p, py::object x, py::object u, double h) {
+            const Vec X(x, "x", p.map.nx()), U(u, "u", p.map.nu());
+            Eigen::VectorXd next(p.map.nx());
+            p.map.map(X.map(), U.map(), h, next);
+            return next;
+          },
+          py::arg("x"), py::arg("u"), py::arg("h"), "x_next = Phi(x, u, h) (h > 0 s).")
+      .def(
+          "jacobians",
+          [](PeriodMapHandle& p, py::object x, py::object u, double h) {
+            const int nx = p.map.nx(), nu = p.map.nu();
+            const Vec X(x, "x", nx), U(u, "u", nu);
+            Eigen::VectorXd next(nx);
+            Eigen::MatrixXd A(nx, nx), B(nx, nu);
+            p.map.jacobians(X.map(), U.map(), h, next, A, B);
+            return py::make_tuple(std::move(next), std::move(A), std::move(B));
+          },
+          py::arg("x"), py::arg("u"), py::arg("h"), "(x_next, A = dPhi/dx (nx x nx), B = dPhi/du (nx x nu)).")
+      .def_property_readonly(
+          "stats",
+          [](const PeriodMapHandle& p) {
+            const core::IntegratorStats s = p.map.stats();
+            py::dict d;
+            d["steps"] = s.steps;
+            d["accepted"] = s.accepted;
+            d["rejected"] = s.rejected;
+            d["evaluations"] = s.evaluations;
+            return d;
+          },
+          "Integrator steps and right-hand sides since construction (dict).");
+}
+
+// The region-of-attraction estimate on its own (region_of_attraction.hpp).
+void bindRegionOfAttraction(py::module_& m) {
+  py::class_<ac::RegionOfAttractionOptions>(m, "RegionOfAttractionOptions",
+                                           "Settings of region_of_attraction (defaults as `armopt lqr --roa`).")
+      .def(py::init<>())
+      .def_readwrite("samples", &ac::RegionOfAttractionOptions::samples, "Initial deviations per radius.")
+      .def_readwrite("success_fraction", &ac::RegionOfAttractionOptions::success_fraction,
+                     "Converging fraction that accepts a radius.")
+      .def_readwrite("horizon", &ac::RegionOfAttractionOptions::horizon, "Simulated seconds per sample.")
+      .def_readwrite("convergence_tolerance", &ac::RegionOfAttractionOptions::convergence_tolerance,
+                     "||x(horizon) - x*||_inf below this converged (rad, rad/s).")
+      .def_readwrite("max_radius", &ac::RegionOfAttractionOptions::max_radius, "Upper end of the bisection (rad).")
+      .def_readwrite("radius_tolerance", &ac::RegionOfAttractionOptions::radius_tolerance, "Bisection bracket (rad).")
+      .def_readwrite("seed", &ac::RegionOfAttractionOptions::seed)
+      .def_readwrite("threads", &ac::RegionOfAttractionOptions::threads, "0 = every core; the result does not depend on it.")
+      .def_property(
+          "rtol", [](const ac::RegionOfAttractionOptions& o) { return o.integrator.rtol; },
+          [](ac::RegionOfAttractionOptions& o, double v) { o.integrator.rtol = v; }, "DOPRI5 relative tolerance.")
+      .def_property(
+          "atol", [](const ac::RegionOfAttractionOptions& o) { return o.integrator.atol; },
+          [](ac::RegionOfAttractionOptions& o, double v) { o.integrator.atol = v; }, "DOPRI5 absolute tolerance.")
+      .def_property(
+          "max_steps", [](const ac::RegionOfAttractionOptions& o) { return o.integrator.max_steps; },
+          [](ac::RegionOfAttractionOptions& o, long v) { o.integrator.max_steps = v; }, "DOPRI5 steps per sample.");
+
+  py::class_<ac::RegionOfAttractionResult>(m, "RegionOfAttraction", "A sampled estimate (not a certificate).")
+      .def_readonly("radius", &ac::RegionOfAttractionResult::radius, "Largest accepted radius (rad; 0 if none).")
+      .def_readonly("fraction", &ac::RegionOfAttractionResult::fraction, "Its converging fraction.")
+      .def_readonly("failed_radius", &ac::RegionOfAttractionResult::failed_radius,
+                    "Smallest refused radius above it (rad; inf when max_radius was accepted).")
+      .def_readonly("failed_fraction", &ac::RegionOfAttractionResult::failed_fraction)
+      .def_readonly("reached_max_radius", &ac::RegionOfAttractionResult::reached_max_radius)
+      .def_property_readonly(
+          "trials",
+          [](const ac::RegionOfAttractionResult& r) {
+            py::list l;
+            for (const auto& t : r.trials) l.append(py::make_tuple(t.radius, t.converged, t.fraction));
+            return l;
+          },
+          "Every tested radius in the order tested: (radius rad, converged samples, fraction).")
+      .def_readonly("simulations", &ac::RegionOfAttractionResult::simulations)
+      .def_readonly("evaluations", &ac::RegionOfAttractionResult::evaluations, "Right-hand sides over all simulations.");
+
+  m.def(
+      "region_of_attraction",
+      [](const ModelHandle& h, const ac::EquilibriumDesign& design, py::object bounds_u, py::object options,
+         const py::kwargs& fields) {
+        const auto [lo, hi] = saturation(design, bounds_u);
+        const ac::RegionOfAttractionOptions o = roaOptions(options, fields);
+        py::gil_scoped_release release;
+        return ac::estimateRegionOfAttraction(*h.model, design.lqr, lo, hi, o);
+      },
+      py::arg("model").none(false), py::arg("design").none(false), py::arg("bounds_u") = py::none(),
+      py::arg("options") = py::none(),
+      R"(Estimates the region of attraction of an LQR design (from lqr) on `model` under saturation.
+
+The closed loop u = clamp(u* - K (x - x*), lo, hi) (sampled and held at the design's dt when
+discrete) runs on the full nonlinear model from deviations on the max-norm sphere
+||q0 - q*||_inf = r, qd0 = 0; a radius is accepted when success_fraction of the samples end within
+convergence_tolerance of x* after horizon s, and bisection finds the largest. bounds_u: None =
+the design's bounds_u (unbounded when it had none), a number U = +-U, or nq x 2 [lo, hi] (N m).
+options: a RegionOfAttractionOptions; its fields may also be given as keywords (samples=100,
+seed=1, horizon=10, threads=0, ...). `armopt lqr --roa N` runs the same estimate. The GIL is
+released.)");
+  m.def(
+      "final_deviations",
+      [](const ModelHandle& h, const ac::EquilibriumDesign& design, double radius, py::object bounds_u,
+         py::object options, const py::kwargs& fields) {
+        const auto [lo, hi] = saturation(design, bounds_u);
+        const ac::RegionOfAttractionOptions o = roaOptions(options, fields);
+        py::gil_scoped_release release;
+        const std::vector<double> d = ac::finalDeviations(*h.model, design.lqr, lo, hi, radius, o);
+        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(d.data(), static_cast<Eigen::Index>(d.size())));
+      },
+      py::arg("model").none(false), py::arg("design").none(false), py::arg("radius"), py::arg("bounds_u") = py::none(),
+      py::arg("options") = py::none(),
+      "||x(horizon) - x*||_inf of every sample at `radius` (rad), in sample order (inf where the integration "
+      "failed): what region_of_attraction counts. The same arguments. The GIL is released.");
+  m.def(
+      "sample_direction",
+      [](std::uint64_t seed, std::uint64_t index, int nq) { return ac::sampleDirection(seed, index, nq); },
+      py::arg("seed"), py::arg("index"), py::arg("nq"),
+      "Sample `index`'s unit deviation dq: uniform on the surface of the cube [-1, 1]^nq.");
+}
+
+// What track_trajectory returns.
+void bindTrackResult(py::module_& m) {
+  py::class_<TrackHandle, std::shared_ptr<TrackHandle>>(m, "TrackResult",
+                                                        "The result of track_trajectory (what `armopt track` writes).")
+      .def_property_readonly("controller", [](const TrackHandle& h) { return h.result.controller; })
+      .def_property_readonly("success", [](const TrackHandle& h) { return h.result.nominal.success; },
+                             "The nominal run's final error is within success_tolerance.")
+      .def_property_readonly("nominal", [](const TrackHandle& h) -> const ac::ClosedLoopResult& { return h.result.nominal; },
+                             "The run on the nominal plant (ClosedLoopResult; its log is `--out`).")
+      .def_property_readonly(
+          "gains",
+          [](const TrackHandle& h) {
+            return h.result.gains ? py::cast(std::const_pointer_cast<ac::Tvlqr>(h.result.gains)) : py::object(py::none());
+          },
+          "The TVLQR gains (Tvlqr; None for another controller).")
+      .def_property_readonly(
+          "monte_carlo",
+          [](py::object self) {
+            const TrackHandle& h = self.cast<const TrackHandle&>();
+            return h.result.monte_carlo
+                       ? py::cast(&*h.result.monte_carlo, py::return_value_policy::reference_internal, self)
+                       : py::object(py::none());
+          },
+          "The batch (MonteCarloResult), None without monte_carlo.")
+      .def_property_readonly(
+          "reference",
+          [](const TrackHandle& h) {
+            auto r = std::make_shared<ReferenceHandle>();
+            r->problem = h.problem;
+            r->reference = h.result.reference;
+            return r;
+          },
+          "The tracking reference at the rate (TrackingReference).")
+      .def_property_readonly("plant_source", [](const TrackHandle& h) { return h.result.plant_source; },
+                             "\"spread\" or the fit file's path (with Monte Carlo), else \"\".")
+      .def_property_readonly("parameter_names", [](const TrackHandle& h) { return h.result.parameter_names; })
+      .def_property_readonly("nominal_parameters", [](const TrackHandle& h) { return h.result.nominal_parameters; },
+                             "The nominal plant's densities (kg/m^3) and friction (N m s/rad).")
+      .def_property_readonly("design_seconds", [](const TrackHandle& h) { return h.result.design_seconds; },
+                             "Wall time of the reference and the controller design (s).")
+      .def_property_readonly("summary", [](const TrackHandle& h) { return jsonToPython(ac::trackSummaryJson(h.result)); },
+                             "The summary JSON of `armopt track --summary` as a dict.")
+      .def("report", [](const TrackHandle& h) { return ac::trackReport(h.result); }, "The text `armopt track` prints.")
+      .def(
+          "to_csv", [](const TrackHandle& h, py::object p) { ac::writeClosedLoopLog(pathArgument(p, "path"), h.result.nominal.log); },
+          py::arg("path"), "Writes the nominal run's log CSV (`--out`).")
+      .def(
+          "write_summary",
+          [](const TrackHandle& h, py::object p) {
+            core::writeFileAtomically(pathArgument(p, "path"), ac::trackSummaryJson(h.result).dump(2) + "\n");
+          },
+          py::arg("path"), "Writes the summary JSON (`--summary`).")
+      .def(
+          "write_gains",
+          [](const TrackHandle& h, py::object p) {
+            try {
+              ac::writeTrackGains(pathArgument(p, "path"), h.result);
+            } catch (const std::invalid_argument& e) {
+              throw py::value_error(pythonOptionNames(e.what()));
+            }
+          },
+          py::arg("path"), "Writes the TVLQR gains, CSV or JSON by the extension (`--gains-out`).");
+}
+
+// `armopt track` as one call (track.hpp).
+void bindTrack(py::module_& m) {
+  const ac::TrackOptions d;
+  m.def(
+      "track_trajectory",
+      [](py::object plan, py::object trajectory, py::object plant, const std::string& controller, double rate,
+         double hold, py::object q, py::object r, py::object qf, py::object kp, py::object kd, double sigma_q,
+         double sigma_qd, int delay, std::uint64_t seed, const std::string& sense, int monte_carlo, py::object spread,
+         py::object from_fit, double success_tolerance, int threads) {
+        auto out = std::make_shared<TrackHandle>();
+        auto [problem, traj] = trackPlan(plan, trajectory);
+        out->problem = problem;
+        ModelPtr plant_model;
+        if (py::isinstance<ModelHandle>(plant))
+          plant_model = plant.cast<ModelPtr>();
+        else if (!plant.is_none())
+          plant_model = std::make_shared<ModelHandle>(dynamics::loadModel(pathArgument(plant, "plant")));
+        // MPC is being added to control/ (mpc.hpp); its options are not bound here yet, so it is
+        // refused rather than run with defaults the caller cannot see or change.
+        if (controller == "mpc")
+          throw py::value_error("controller: \"mpc\" is not available from Python yet (use tvlqr, lqr, open-loop or pd)");
+        ac::TrackOptions o;
+        try {
+          o.controller = ac::parseTrackController(controller);
+          o.sense = ac::parseSensing(sense);
+          o.spread = spreadArgument(spread);
+        } catch (const std::invalid_argument& e) {
+          throw py::value_error(pythonOptionNames(e.what()));
+        }
+        o.rate = rate;
+        o.hold = hold;
+        o.q_diagonal = diagonalArgument(q, "q");
+        o.r_diagonal = diagonalArgument(r, "r");
+        o.qf_diagonal = diagonalArgument(qf, "qf");
+        o.kp = diagonalArgument(kp, "kp");
+        o.kd = diagonalArgument(kd, "kd");
+        o.sigma_q = sigma_q;
+        o.sigma_qd = sigma_qd;
+        o.delay = delay;
+        o.seed = seed;
+        o.monte_carlo = monte_carlo;
+        if (!from_fit.is_none()) o.from_fit = pathArgument(from_fit, "from_fit");
+        o.success_tolerance = success_tolerance;
+        o.threads = threads;
+        const dynamics::Model& p = plant_model ? *plant_model->model : problem->model;
+        py::gil_scoped_release release;
+        try {
+          out->result = ac::track(*problem, traj, p, o);
+        } catch (const std::invalid_argument& e) {
+          throw py::value_error(pythonOptionNames(e.what()));
+        }
+        return out;
+      },
+      py::arg("plan"), py::arg("trajectory") = py::none(), py::arg("plant") = py::none(),
+      py::arg("controller") = "tvlqr", py::arg("rate") = d.rate, py::arg("hold") = d.hold, py::arg("q") = py::none(),
+      py::arg("r") = py::none(), py::arg("qf") = py::none(), py::arg("kp") = py::none(), py::arg("kd") = py::none(),
+      py::arg("sigma_q") = d.sigma_q, py::arg("sigma_qd") = d.sigma_qd, py::arg("delay") = d.delay,
+      py::arg("seed") = d.seed, py::arg("sense") = "x", py::arg("monte_carlo") = d.monte_carlo,
+      py::arg("spread") = py::none(), py::arg("from_fit") = py::none(),
+      py::arg("success_tolerance") = d.success_tolerance, py::arg("threads") = d.threads,
+      R"(`armopt track` as one call (control::track): an optimized trajectory tracked on a plant.
+
+plan: an OptimizeResult, or a problem (path, dict or JSON text, as optimize takes) with
+trajectory its trajectory CSV (or an OptimizeResult). plant: a Model or a model file; None = the
+problem's model. controller: "tvlqr" (designed along the reference, then the hold's LQR), "lqr",
+"open-loop" or "pd". rate (Hz), hold (s after T); q, r, qf: diagonals of TVLQR's / LQR's per-step
+weights (a number broadcasts; defaults 100 per angle, 1 per velocity, R = I, Qf = the hold's S);
+kp (N m/rad), kd (N m s/rad): PD gains (default 50, 10); sigma_q (rad), sigma_qd (rad/s): sensor
+noise, delay: whole periods, seed; sense: "x" (the state; "q" is not available yet);
+monte_carlo: plants drawn after the nominal run from spread ({"density": s, "friction": s} or
+"density=s,friction=s"; relative; default 5 %, 20 %) or from_fit (an identify fit JSON path),
+plant i from seed + i on `threads` threads (0 = every core). Returns TrackResult: .summary is the
+command's summary JSON, .report() its text, .to_csv / .write_summary / .write_gains its files.
+Refusals raise ValueError naming the keyword. (The MPC controller is not bound yet.) The GIL is
+released.)");
+}
+
 }  // namespace
 
 void bindControl(py::module_& m) {
@@ -440,6 +990,11 @@ void bindControl(py::module_& m) {
   bindTvlqr(m);
   bindClosedLoop(m);
   bindMonteCarlo(m);
+  bindRiccati(m);
+  bindPeriodMap(m);
+  bindRegionOfAttraction(m);
+  bindTrackResult(m);
+  bindTrack(m);
 }
 
 }  // namespace armopt::python

@@ -34,8 +34,8 @@ std::mutex& optimizeLock() {
   return m;
 }
 
-// A problem argument: a dict (relative paths against the current directory), JSON text (the same),
-// or a path to a problem file (relative paths against its directory).
+}  // namespace
+
 aoc::ArmProblem problemArgument(py::handle problem) {
   if (py::isinstance<py::dict>(problem))
     return aoc::problemFromJson(core::parseJsonText(pythonToJsonText(problem), "problem"), "problem",
@@ -52,6 +52,8 @@ aoc::ArmProblem problemArgument(py::handle problem) {
                          std::string(py::str(py::type::handle_of(problem).attr("__name__"))));
   return aoc::loadProblem(pathArgument(problem, "problem"));
 }
+
+namespace {
 
 // Ipopt options from Python values: text as is, bool as yes/no, numbers in round-trip form.
 std::vector<std::pair<std::string, std::string>> ipoptOptions(py::handle ipopt) {

@@ -3,6 +3,8 @@
 
 #include <memory>
 
+#include <pybind11/pybind11.h>
+
 #include "armopt/arm_optimal_control/optimize.hpp"
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/identification/estimator.hpp"
@@ -16,6 +18,10 @@ struct OptimizeResult {
   std::shared_ptr<const arm_optimal_control::ArmProblem> problem;
   arm_optimal_control::OptimizeReport report;
 };
+
+// A problem argument (planning.cpp): a dict (relative paths against the current directory), JSON
+// text (the same), or a path to a problem file (relative paths against its directory).
+arm_optimal_control::ArmProblem problemArgument(pybind11::handle problem);
 
 // identify(): the fit with the log and names it was made from (for the fit JSON).
 struct FitHandle {
