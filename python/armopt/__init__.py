@@ -49,6 +49,13 @@ thread-safe), and a DifferentiableStep or a PeriodMap object holds its own works
 thread. optimize's parallel starts fork processes; from Python threads=1 is the default (forking a
 multithreaded interpreter is risky), ask for more with threads=.
 
+Pickling (pickle, copy.deepcopy, multiprocessing): Model, DifferentiableStep and PeriodMap (their
+model and options; a new workspace), and the results ConstraintDynamics, Energy, Kinematics,
+SimulationLog, Excitation, LqrDesign, RegionOfAttraction(Options), RiccatiSolution, Tvlqr,
+ClosedLoopLog, ClosedLoopResult and MonteCarloResult, field for field. OptimizeResult, Fit,
+TrackingReference and TrackResult are not picklable (they hold a problem, a log or a mesh): send
+their .summary / .json, or their files, instead.
+
 Interpreter: the module is built for one Python (CMake's Python3_EXECUTABLE, by default Debian's
 /usr/bin/python3 with python3-numpy). Another interpreter of the same version that has no NumPy
 (pyenv's python3 first on PATH) imports the NumPy the module was compiled against from the

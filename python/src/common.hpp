@@ -98,6 +98,11 @@ struct ModelHandle {
 };
 using ModelPtr = std::shared_ptr<ModelHandle>;
 
+// Pickling (py::pickle): objects travel as a tuple of their fields, for copy.deepcopy and for
+// multiprocessing workers of the same armopt (no format promise across versions). The tuple a
+// __setstate__ gets is checked for its type and length: a foreign state raises ValueError.
+py::tuple pickleState(py::handle state, std::size_t fields, const char* type);
+
 // Binders, one per unit.
 void bindDynamics(py::module_& m);
 void bindPlanning(py::module_& m);

@@ -164,8 +164,10 @@ void riccatiOptions(ac::RiccatiOptions& o, double rank_tolerance, double symmetr
 // The arm's period map with the model and the dynamics it refers to kept alive (PeriodMap keeps a
 // reference to its dynamics, ArmDynamics one to its model).
 struct PeriodMapHandle {
-  PeriodMapHandle(ModelPtr m, const ac::PeriodMapOptions& o) : model(std::move(m)), dynamics(*model->model), map(dynamics, o) {}
+  PeriodMapHandle(ModelPtr m, const ac::PeriodMapOptions& o)
+      : model(std::move(m)), options(o), dynamics(*model->model), map(dynamics, o) {}
   ModelPtr model;
+  ac::PeriodMapOptions options;  // as made (for pickling)
   aoc::ArmDynamics dynamics;
   ac::PeriodMap map;
 };
@@ -274,6 +276,236 @@ std::optional<ac::PlantSpread> spreadArgument(py::handle spread) {
   return s;
 }
 
+// Pickled states (common.hpp, pickleState): every field, so that a round trip is exact.
+py::tuple dopri5State(const core::Dopri5Options& o) {
+  return py::make_tuple(o.rtol, o.atol, o.safety, o.min_factor, o.max_factor, o.beta, o.initial_step, o.max_step,
+                        o.max_steps);
+}
+core::Dopri5Options dopri5FromState(py::handle state) {
+  const py::tuple t = pickleState(state, 9, "Dopri5Options");
+  core::Dopri5Options o;
+  o.rtol = t[0].cast<double>();
+  o.atol = t[1].cast<double>();
+  o.safety = t[2].cast<double>();
+  o.min_factor = t[3].cast<double>();
+  o.max_factor = t[4].cast<double>();
+  o.beta = t[5].cast<double>();
+  o.initial_step = t[6].cast<double>();
+  o.max_step = t[7].cast<double>();
+  o.max_steps = t[8].cast<long>();
+  return o;
+}
+
+py::tuple equilibriumLqrState(const ac::EquilibriumLqr& l) {
+  return py::make_tuple(l.x_equilibrium, l.u_equilibrium, l.period, l.A, l.B, l.A_d, l.B_d, l.K, l.S,
+                        l.closed_loop_eigenvalues, l.riccati_residual);
+}
+ac::EquilibriumLqr equilibriumLqrFromState(py::handle state) {
+  const py::tuple t = pickleState(state, 11, "EquilibriumLqr");
+  ac::EquilibriumLqr l;
+  l.x_equilibrium = t[0].cast<Eigen::VectorXd>();
+  l.u_equilibrium = t[1].cast<Eigen::VectorXd>();
+  l.period = t[2].cast<double>();
+  l.A = t[3].cast<Eigen::MatrixXd>();
+  l.B = t[4].cast<Eigen::MatrixXd>();
+  l.A_d = t[5].cast<Eigen::MatrixXd>();
+  l.B_d = t[6].cast<Eigen::MatrixXd>();
+  l.K = t[7].cast<Eigen::MatrixXd>();
+  l.S = t[8].cast<Eigen::MatrixXd>();
+  l.closed_loop_eigenvalues = t[9].cast<Eigen::VectorXcd>();
+  l.riccati_residual = t[10].cast<double>();
+  return l;
+}
+
+py::tuple roaOptionsState(const ac::RegionOfAttractionOptions& o) {
+  return py::make_tuple(o.samples, o.success_fraction, o.horizon, o.convergence_tolerance, o.max_radius,
+                        o.radius_tolerance, o.seed, o.threads, dopri5State(o.integrator));
+}
+ac::RegionOfAttractionOptions roaOptionsFromState(py::handle state) {
+  const py::tuple t = pickleState(state, 9, "RegionOfAttractionOptions");
+  ac::RegionOfAttractionOptions o;
+  o.samples = t[0].cast<int>();
+  o.success_fraction = t[1].cast<double>();
+  o.horizon = t[2].cast<double>();
+  o.convergence_tolerance = t[3].cast<double>();
+  o.max_radius = t[4].cast<double>();
+  o.radius_tolerance = t[5].cast<double>();
+  o.seed = t[6].cast<std::uint64_t>();
+  o.threads = t[7].cast<int>();
+  o.integrator = dopri5FromState(t[8]);
+  return o;
+}
+
+py::tuple roaState(const ac::RegionOfAttractionResult& r) {
+  py::list trials;
+  for (const auto& t : r.trials) trials.append(py::make_tuple(t.radius, t.converged, t.fraction));
+  return py::make_tuple(r.radius, r.fraction, r.failed_radius, r.failed_fraction, r.reached_max_radius, trials,
+                        r.simulations, r.evaluations);
+}
+ac::RegionOfAttractionResult roaFromState(py::handle state) {
+  const py::tuple t = pickleState(state, 8, "RegionOfAttraction");
+  ac::RegionOfAttractionResult r;
+  r.radius = t[0].cast<double>();
+  r.fraction = t[1].cast<double>();
+  r.failed_radius = t[2].cast<double>();
+  r.failed_fraction = t[3].cast<double>();
+  r.reached_max_radius = t[4].cast<bool>();
+  for (py::handle trial : t[5]) {
+    const auto v = trial.cast<py::tuple>();
+    r.trials.push_back({v[0].cast<double>(), v[1].cast<int>(), v[2].cast<double>()});
+  }
+  r.simulations = t[6].cast<long>();
+  r.evaluations = t[7].cast<long>();
+  return r;
+}
+
+py::tuple designState(const ac::EquilibriumDesign& d) {
+  return py::make_tuple(equilibriumLqrState(d.lqr), d.Q, d.R, d.u_min, d.u_max,
+                        d.region_of_attraction ? py::object(roaState(*d.region_of_attraction)) : py::object(py::none()),
+                        roaOptionsState(d.region_of_attraction_options));
+}
+ac::EquilibriumDesign designFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 7, "LqrDesign");
+  ac::EquilibriumDesign d;
+  d.lqr = equilibriumLqrFromState(t[0]);
+  d.Q = t[1].cast<Eigen::MatrixXd>();
+  d.R = t[2].cast<Eigen::MatrixXd>();
+  d.u_min = t[3].cast<Eigen::VectorXd>();
+  d.u_max = t[4].cast<Eigen::VectorXd>();
+  if (!t[5].is_none()) d.region_of_attraction = roaFromState(t[5]);
+  d.region_of_attraction_options = roaOptionsFromState(t[6]);
+  return d;
+}
+
+py::tuple tvlqrState(const ac::Tvlqr& g) {
+  return py::make_tuple(g.period, g.t, g.x_ref, g.u_ff, g.A, g.B, g.K, g.S, g.hold_defect, g.Q, g.R, g.Qf,
+                        equilibriumLqrState(g.hold), g.design_seconds, g.integrator_evaluations);
+}
+TvlqrPtr tvlqrFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 15, "Tvlqr");
+  auto g = std::make_shared<ac::Tvlqr>();
+  g->period = t[0].cast<double>();
+  g->t = t[1].cast<Eigen::VectorXd>();
+  g->x_ref = t[2].cast<Eigen::MatrixXd>();
+  g->u_ff = t[3].cast<Eigen::MatrixXd>();
+  g->A = t[4].cast<std::vector<Eigen::MatrixXd>>();
+  g->B = t[5].cast<std::vector<Eigen::MatrixXd>>();
+  g->K = t[6].cast<std::vector<Eigen::MatrixXd>>();
+  g->S = t[7].cast<std::vector<Eigen::MatrixXd>>();
+  g->hold_defect = t[8].cast<Eigen::VectorXd>();
+  g->Q = t[9].cast<Eigen::MatrixXd>();
+  g->R = t[10].cast<Eigen::MatrixXd>();
+  g->Qf = t[11].cast<Eigen::MatrixXd>();
+  g->hold = equilibriumLqrFromState(t[12]);
+  g->design_seconds = t[13].cast<double>();
+  g->integrator_evaluations = t[14].cast<long>();
+  return g;
+}
+
+py::tuple closedLoopLogState(const ac::ClosedLoopLog& l) {
+  return py::make_tuple(l.t, l.q, l.qd, l.u, l.q_ref, l.qd_ref, l.u_ff, l.q_meas, l.qd_meas);
+}
+ac::ClosedLoopLog closedLoopLogFromState(py::handle state) {
+  const py::tuple t = pickleState(state, 9, "ClosedLoopLog");
+  ac::ClosedLoopLog l;
+  l.t = t[0].cast<Eigen::VectorXd>();
+  Eigen::MatrixXd* columns[] = {&l.q, &l.qd, &l.u, &l.q_ref, &l.qd_ref, &l.u_ff, &l.q_meas, &l.qd_meas};
+  for (int i = 0; i < 8; ++i) *columns[i] = t[i + 1].cast<Eigen::MatrixXd>();
+  return l;
+}
+
+py::tuple closedLoopState(const ac::ClosedLoopResult& r) {
+  return py::make_tuple(r.controller, closedLoopLogState(r.log),
+                        py::make_tuple(r.duration, r.hold, r.period, r.delay, r.sigma_q, r.sigma_qd, r.seed),
+                        py::make_tuple(r.trajectory_end_error, r.final_error, r.final_error_qd, r.max_tracking_error,
+                                       r.saturated_fraction, r.effort, r.success_tolerance, r.success),
+                        py::make_tuple(r.peak_joint_force, r.peak_joint_torque, r.joint_force_limit,
+                                       r.joint_torque_limit, r.loads_within_limits),
+                        r.evaluations, r.seconds);
+}
+ac::ClosedLoopResult closedLoopFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 7, "ClosedLoopResult");
+  ac::ClosedLoopResult r;
+  r.controller = t[0].cast<std::string>();
+  r.log = closedLoopLogFromState(t[1]);
+  const py::tuple settings = pickleState(t[2], 7, "ClosedLoopResult (settings)");
+  r.duration = settings[0].cast<double>();
+  r.hold = settings[1].cast<double>();
+  r.period = settings[2].cast<double>();
+  r.delay = settings[3].cast<int>();
+  r.sigma_q = settings[4].cast<double>();
+  r.sigma_qd = settings[5].cast<double>();
+  r.seed = settings[6].cast<std::uint64_t>();
+  const py::tuple errors = pickleState(t[3], 8, "ClosedLoopResult (errors)");
+  double* figures[] = {&r.trajectory_end_error, &r.final_error, &r.final_error_qd, &r.max_tracking_error,
+                       &r.saturated_fraction, &r.effort, &r.success_tolerance};
+  for (int i = 0; i < 7; ++i) *figures[i] = errors[i].cast<double>();
+  r.success = errors[7].cast<bool>();
+  const py::tuple loads = pickleState(t[4], 5, "ClosedLoopResult (loads)");
+  r.peak_joint_force = loads[0].cast<Eigen::VectorXd>();
+  r.peak_joint_torque = loads[1].cast<Eigen::VectorXd>();
+  r.joint_force_limit = loads[2].cast<Eigen::VectorXd>();
+  r.joint_torque_limit = loads[3].cast<Eigen::VectorXd>();
+  r.loads_within_limits = loads[4].cast<bool>();
+  r.evaluations = t[5].cast<long>();
+  r.seconds = t[6].cast<double>();
+  return r;
+}
+
+py::tuple monteCarloState(const ac::MonteCarloResult& r) {
+  py::list plants;
+  for (const auto& p : r.plants)
+    plants.append(py::make_tuple(p.parameters, p.noise_seed, p.trajectory_end_error, p.final_error, p.final_error_qd,
+                                 p.max_tracking_error, p.saturated_fraction, p.success, p.failure));
+  const auto& q = r.final_error_quantiles;
+  return py::make_tuple(r.names, r.mean, plants, r.successes, r.success_rate, r.success_tolerance,
+                        py::make_tuple(q.p50, q.p95, q.max), r.worst, r.seed, r.threads, r.seconds, r.notes);
+}
+ac::MonteCarloResult monteCarloFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 12, "MonteCarloResult");
+  ac::MonteCarloResult r;
+  r.names = t[0].cast<std::vector<std::string>>();
+  r.mean = t[1].cast<Eigen::VectorXd>();
+  for (py::handle plant : t[2]) {
+    const py::tuple v = pickleState(plant, 9, "MonteCarloResult (plant)");
+    ac::MonteCarloPlant p;
+    p.parameters = v[0].cast<Eigen::VectorXd>();
+    p.noise_seed = v[1].cast<std::uint64_t>();
+    p.trajectory_end_error = v[2].cast<double>();
+    p.final_error = v[3].cast<double>();
+    p.final_error_qd = v[4].cast<double>();
+    p.max_tracking_error = v[5].cast<double>();
+    p.saturated_fraction = v[6].cast<double>();
+    p.success = v[7].cast<bool>();
+    p.failure = v[8].cast<std::string>();
+    r.plants.push_back(std::move(p));
+  }
+  r.successes = t[3].cast<int>();
+  r.success_rate = t[4].cast<double>();
+  r.success_tolerance = t[5].cast<double>();
+  const py::tuple q = pickleState(t[6], 3, "MonteCarloResult (quantiles)");
+  r.final_error_quantiles = {q[0].cast<double>(), q[1].cast<double>(), q[2].cast<double>()};
+  r.worst = t[7].cast<int>();
+  r.seed = t[8].cast<std::uint64_t>();
+  r.threads = t[9].cast<int>();
+  r.seconds = t[10].cast<double>();
+  r.notes = t[11].cast<std::vector<std::string>>();
+  return r;
+}
+
+// The period map travels as its model and options (a new workspace on the other side).
+py::tuple periodMapState(const PeriodMapHandle& p) {
+  return py::make_tuple(p.model, p.options.method == ac::PeriodMapMethod::Dopri5 ? "dopri5" : "extrapolation",
+                        dopri5State(p.options.integrator));
+}
+std::shared_ptr<PeriodMapHandle> periodMapFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 3, "PeriodMap");
+  ac::PeriodMapOptions o;
+  o.method = t[1].cast<std::string>() == "dopri5" ? ac::PeriodMapMethod::Dopri5 : ac::PeriodMapMethod::Extrapolation;
+  o.integrator = dopri5FromState(t[2]);
+  return std::make_shared<PeriodMapHandle>(t[0].cast<ModelPtr>(), o);
+}
+
 // LQR of (A, B) and about an equilibrium of the arm (armopt lqr).
 void bindLqr(py::module_& m) {
   m.def(
@@ -323,6 +555,7 @@ void bindLqr(py::module_& m) {
           },
           "The estimate (dict: radius rad, fraction, ...) or None.")
       .def("report", &ac::equilibriumDesignReport, "The text `armopt lqr` prints.")
+      .def(py::pickle(&designState, &designFromState))
       .def(
           "control",
           [](const ac::EquilibriumDesign& d, py::object x) { return d.lqr.control(Vec(x, "x", d.lqr.K.cols()).map()); },
@@ -439,7 +672,8 @@ void bindTvlqr(py::module_& m) {
       .def_readonly("design_seconds", &ac::Tvlqr::design_seconds)
       .def_property_readonly("json", [](const ac::Tvlqr& g) { return jsonToPython(ac::tvlqrGainsJson(g)); })
       .def("to_csv", [](const ac::Tvlqr& g, py::object p) { ac::writeTvlqrGainsCsv(pathArgument(p, "path"), g); }, py::arg("path"))
-      .def("to_json", [](const ac::Tvlqr& g, py::object p) { ac::writeTvlqrGainsJson(pathArgument(p, "path"), g); }, py::arg("path"));
+      .def("to_json", [](const ac::Tvlqr& g, py::object p) { ac::writeTvlqrGainsJson(pathArgument(p, "path"), g); }, py::arg("path"))
+      .def(py::pickle(&tvlqrState, &tvlqrFromState));
 
   m.def(
       "design_tvlqr",
@@ -470,7 +704,8 @@ void bindClosedLoop(py::module_& m) {
       .def_readonly("q_meas", &ac::ClosedLoopLog::q_meas)
       .def_readonly("qd_meas", &ac::ClosedLoopLog::qd_meas)
       .def("to_csv", [](const ac::ClosedLoopLog& l, py::object p) { ac::writeClosedLoopLog(pathArgument(p, "path"), l); },
-           py::arg("path"));
+           py::arg("path"))
+      .def(py::pickle(&closedLoopLogState, [](const py::tuple& t) { return closedLoopLogFromState(t); }));
   py::class_<ac::ClosedLoopResult>(m, "ClosedLoopResult", "A closed-loop run (docs/formats.md, \"Closed-loop summary JSON\").")
       .def_readonly("controller", &ac::ClosedLoopResult::controller)
       .def_readonly("log", &ac::ClosedLoopResult::log)
@@ -488,7 +723,8 @@ void bindClosedLoop(py::module_& m) {
       .def("to_csv", [](const ac::ClosedLoopResult& r, py::object p) { ac::writeClosedLoopLog(pathArgument(p, "path"), r.log); },
            py::arg("path"), "Writes the log CSV.")
       .def("write_summary", [](const ac::ClosedLoopResult& r, py::object p) { ac::writeClosedLoopSummary(pathArgument(p, "path"), r); },
-           py::arg("path"));
+           py::arg("path"))
+      .def(py::pickle(&closedLoopState, &closedLoopFromState));
 
   m.def(
       "track",
@@ -558,7 +794,8 @@ void bindMonteCarlo(py::module_& m) {
         for (const auto& p : r.plants) s.push_back(p.success);
         return s;
       })
-      .def_property_readonly("json", [](const ac::MonteCarloResult& r) { return jsonToPython(ac::monteCarloJson(r)); });
+      .def_property_readonly("json", [](const ac::MonteCarloResult& r) { return jsonToPython(ac::monteCarloJson(r)); })
+      .def(py::pickle(&monteCarloState, &monteCarloFromState));
 
   m.def(
       "monte_carlo",
@@ -592,6 +829,11 @@ void bindRiccati(py::module_& m) {
                     "care_residual / dare_residual of S (extended precision).")
       .def_readonly("iterations", &ac::RiccatiSolution::iterations,
                     "Sign-function (plus refinement), doubling or Newton iterations.")
+      .def(py::pickle([](const ac::RiccatiSolution& s) { return py::make_tuple(s.S, s.relative_residual, s.iterations); },
+                      [](const py::tuple& state) {
+                        const py::tuple t = pickleState(state, 3, "RiccatiSolution");
+                        return ac::RiccatiSolution{t[0].cast<Eigen::MatrixXd>(), t[1].cast<double>(), t[2].cast<int>()};
+                      }))
       .def("__repr__", [](const ac::RiccatiSolution& s) {
         return "<armopt.RiccatiSolution " + std::to_string(s.S.rows()) + "x" + std::to_string(s.S.cols()) +
                ", relative_residual " + core::formatNumber(s.relative_residual) + ">";
@@ -753,7 +995,8 @@ Holds its workspaces: not shared between threads, each thread makes its own.)")
             d["evaluations"] = s.evaluations;
             return d;
           },
-          "Integrator steps and right-hand sides since construction (dict).");
+          "Integrator steps and right-hand sides since construction (dict).")
+      .def(py::pickle(&periodMapState, &periodMapFromState));  // the model and options; a new workspace
 }
 
 // The region-of-attraction estimate on its own (region_of_attraction.hpp).
@@ -779,7 +1022,8 @@ void bindRegionOfAttraction(py::module_& m) {
           [](ac::RegionOfAttractionOptions& o, double v) { o.integrator.atol = v; }, "DOPRI5 absolute tolerance.")
       .def_property(
           "max_steps", [](const ac::RegionOfAttractionOptions& o) { return o.integrator.max_steps; },
-          [](ac::RegionOfAttractionOptions& o, long v) { o.integrator.max_steps = v; }, "DOPRI5 steps per sample.");
+          [](ac::RegionOfAttractionOptions& o, long v) { o.integrator.max_steps = v; }, "DOPRI5 steps per sample.")
+      .def(py::pickle(&roaOptionsState, [](const py::tuple& t) { return roaOptionsFromState(t); }));
 
   py::class_<ac::RegionOfAttractionResult>(m, "RegionOfAttraction", "A sampled estimate (not a certificate).")
       .def_readonly("radius", &ac::RegionOfAttractionResult::radius, "Largest accepted radius (rad; 0 if none).")
@@ -797,7 +1041,8 @@ void bindRegionOfAttraction(py::module_& m) {
           },
           "Every tested radius in the order tested: (radius rad, converged samples, fraction).")
       .def_readonly("simulations", &ac::RegionOfAttractionResult::simulations)
-      .def_readonly("evaluations", &ac::RegionOfAttractionResult::evaluations, "Right-hand sides over all simulations.");
+      .def_readonly("evaluations", &ac::RegionOfAttractionResult::evaluations, "Right-hand sides over all simulations.")
+      .def(py::pickle(&roaState, [](const py::tuple& t) { return roaFromState(t); }));
 
   m.def(
       "region_of_attraction",

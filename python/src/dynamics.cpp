@@ -125,6 +125,43 @@ ad::Input simulationInput(py::handle inputs, int n) {
   return ad::Input::zeroOrderHold(table.map().col(0), table.map().rightCols(n));
 }
 
+// Pickled states (common.hpp, pickleState). The model travels as its JSON text (modelToJson is
+// exact both ways).
+py::tuple modelState(const ModelHandle& h) { return py::make_tuple(ad::modelToJson(*h.model).dump()); }
+ModelPtr modelFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 1, "Model");
+  return std::make_shared<ModelHandle>(ad::modelFromJson(core::parseJsonText(t[0].cast<std::string>(), "model"), "model"));
+}
+
+std::string pathName(ad::DynamicsPath p) { return p == ad::DynamicsPath::Constraint ? "constraint" : "reduced"; }
+
+py::tuple stepState(const StepHandle& s) {
+  const ad::StepOptions& o = s.step.options();
+  return py::make_tuple(s.model, methodName(o.method), pathName(o.path), o.friction_per_joint,
+                        copyVector(s.step.parameters()));
+}
+std::shared_ptr<StepHandle> stepFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 5, "DifferentiableStep");
+  auto s = std::make_shared<StepHandle>(t[0].cast<ModelPtr>(),
+                                        stepOptions(t[1].cast<std::string>(), t[2].cast<std::string>(), t[3].cast<bool>()));
+  s->step.setParameters(Vec(t[4], "parameters", s->step.np()).map());
+  return s;
+}
+
+py::tuple simulationLogState(const ad::SimulationLog& l) {
+  return py::make_tuple(l.t, l.q, l.qd, l.u, l.stats.steps, l.stats.accepted, l.stats.rejected, l.stats.evaluations);
+}
+ad::SimulationLog simulationLogFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 8, "SimulationLog");
+  ad::SimulationLog l;
+  l.t = t[0].cast<Eigen::VectorXd>();
+  l.q = t[1].cast<Eigen::MatrixXd>();
+  l.qd = t[2].cast<Eigen::MatrixXd>();
+  l.u = t[3].cast<Eigen::MatrixXd>();
+  l.stats = {t[4].cast<long>(), t[5].cast<long>(), t[6].cast<long>(), t[7].cast<long>()};
+  return l;
+}
+
 // Model: loading, the JSON form, the parameters and a changed copy.
 void bindModel(py::module_& m) {
   py::class_<ModelHandle, ModelPtr>(m, "Model", R"(An arm model: a serial chain of revolute joints and prism links (SI units).
@@ -181,6 +218,7 @@ Immutable: with_parameters() returns a changed copy. docs/formats.md gives the J
       .def("with_parameters", &withParameters, py::arg("densities") = py::none(), py::arg("friction") = py::none(),
            "A copy with other densities (kg/m^3, one per link) and/or friction (N m s/rad: a number, or 1 or nq "
            "entries), validated.")
+      .def(py::pickle(&modelState, &modelFromState))
       .def("__repr__", [](const ModelHandle& h) {
         return "<armopt.Model '" + h.model->name + "' with " + std::to_string(h.model->nq()) + " joints>";
       });
@@ -205,7 +243,12 @@ void bindRigidBodyAlgorithms(py::module_& m) {
       .def_readonly("f", &ConstraintResult::f, "Row i: force of link i-1 on link i in frame i-1 (N).")
       .def_readonly("r", &ConstraintResult::r,
                     "Row i: S_i^T tau_i, the constraint torque about joint i's pin in frame i-1 (N m); S_i is the "
-                    "reaction basis of docs/formats.md (Tables).");
+                    "reaction basis of docs/formats.md (Tables).")
+      .def(py::pickle([](const ConstraintResult& r) { return py::make_tuple(r.qdd, r.f, r.r); },
+                      [](const py::tuple& state) {
+                        const py::tuple t = pickleState(state, 3, "ConstraintDynamics");
+                        return ConstraintResult{t[0].cast<Eigen::VectorXd>(), t[1].cast<RowMatrixXd>(), t[2].cast<RowMatrixXd>()};
+                      }));
   m.def(
       "constraint_dynamics",
       [](const ModelHandle& h, py::object q, py::object qd, py::object u) {
@@ -250,6 +293,11 @@ void bindRigidBodyAlgorithms(py::module_& m) {
       .def_readonly("potential", &Energy::potential)
       .def_property_readonly("total", [](const Energy& e) { return e.kinetic + e.potential; })
       .def("__float__", [](const Energy& e) { return e.kinetic + e.potential; })
+      .def(py::pickle([](const Energy& e) { return py::make_tuple(e.kinetic, e.potential); },
+                      [](const py::tuple& state) {
+                        const py::tuple t = pickleState(state, 2, "Energy");
+                        return Energy{t[0].cast<double>(), t[1].cast<double>()};
+                      }))
       .def("__iter__", [](const Energy& e) { return py::iter(py::make_tuple(e.kinetic, e.potential)); })
       .def("__repr__", [](const Energy& e) {
         return "Energy(kinetic=" + core::formatNumber(e.kinetic) + ", potential=" + core::formatNumber(e.potential) + ")";
@@ -292,7 +340,15 @@ void bindKinematics(py::module_& m) {
       .def_readonly("angular_velocities", &Kinematics::angular_velocities,
                     "(nq, 3): omega of link i in frame i (rad/s); None without qd.")
       .def_readonly("velocities", &Kinematics::velocities,
-                    "(nq, 3): velocity of link i's centre of mass in frame i (m/s); None without qd.");
+                    "(nq, 3): velocity of link i's centre of mass in frame i (m/s); None without qd.")
+      .def(py::pickle(
+          [](const Kinematics& k) {
+            return py::make_tuple(k.rotations, k.positions, k.joint_positions, k.angular_velocities, k.velocities);
+          },
+          [](const py::tuple& state) {
+            const py::tuple t = pickleState(state, 5, "Kinematics");
+            return Kinematics{t[0], t[1], t[2], t[3], t[4]};
+          }));
   m.def(
       "forward_kinematics",
       [](const ModelHandle& h, py::object q, py::object qd) {
@@ -440,7 +496,8 @@ method: "jet" (exact, ceres::Jet through the RNEA identity; the default here), "
             return py::make_tuple(std::move(next), std::move(Px), std::move(Pu), std::move(Pp));
           },
           py::arg("x"), py::arg("u"), py::arg("h"), py::arg("parameters") = false,
-          "(x+, Phi_x, Phi_u) of one RK4 step of h seconds, and Phi_p (nx x np) with parameters=True.");
+          "(x+, Phi_x, Phi_u) of one RK4 step of h seconds, and Phi_p (nx x np) with parameters=True.")
+      .def(py::pickle(&stepState, &stepFromState));  // the model, the options and p; a new workspace
 }
 
 // simulate and its log.
@@ -457,7 +514,8 @@ void bindSimulation(py::module_& m) {
       .def("__len__", &ad::SimulationLog::samples)
       .def(
           "to_csv", [](const ad::SimulationLog& l, py::object path) { ad::writeSimulationLog(pathArgument(path, "path"), l); },
-          py::arg("path"), "Writes t, q1..qn, qd1..qdn, u1..un (17 digits), whole or not at all.");
+          py::arg("path"), "Writes t, q1..qn, qd1..qdn, u1..un (17 digits), whole or not at all.")
+      .def(py::pickle(&simulationLogState, &simulationLogFromState));
 
   m.def(
       "simulate",

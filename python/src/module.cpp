@@ -116,6 +116,13 @@ std::string pythonToJsonText(py::handle obj) {
   return py::str(py::module_::import("json").attr("dumps")(obj, py::arg("allow_nan") = false));
 }
 
+py::tuple pickleState(py::handle state, std::size_t fields, const char* type) {
+  if (!py::isinstance<py::tuple>(state) || py::len(state) != fields)
+    throw py::value_error(std::string(type) + ".__setstate__: expected the tuple of " + std::to_string(fields) +
+                          " fields that __getstate__ makes");
+  return py::reinterpret_borrow<py::tuple>(state);
+}
+
 ModelHandle::ModelHandle(dynamics::Model m)
     : model(std::make_shared<const dynamics::Model>(std::move(m))),
       data_(std::make_unique<dynamics::Data>(*model)) {}

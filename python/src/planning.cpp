@@ -130,6 +130,36 @@ Eigen::MatrixXd boundsArgument(py::handle b, int n, const char* name) {
   return Mat(b, name, n, 2).matrix();
 }
 
+// Pickled state of an excitation (common.hpp, pickleState): every field.
+py::tuple excitationState(const ai::ExcitationResult& e) {
+  return py::make_tuple(e.t, e.u, e.baseline_u, e.parameters, e.predicted_std, e.baseline_std, e.model_value,
+                        py::make_tuple(e.log_det, e.baseline_log_det, e.max_velocity_ratio, e.baseline_scale),
+                        py::make_tuple(e.evaluations, e.velocity_checks, e.starts, e.feasible, e.solve_seconds));
+}
+ai::ExcitationResult excitationFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 9, "Excitation");
+  ai::ExcitationResult e;
+  e.t = t[0].cast<Eigen::VectorXd>();
+  e.u = t[1].cast<Eigen::MatrixXd>();
+  e.baseline_u = t[2].cast<Eigen::MatrixXd>();
+  e.parameters = t[3].cast<std::vector<std::string>>();
+  e.predicted_std = t[4].cast<Eigen::VectorXd>();
+  e.baseline_std = t[5].cast<Eigen::VectorXd>();
+  e.model_value = t[6].cast<Eigen::VectorXd>();
+  const py::tuple figures = pickleState(t[7], 4, "Excitation (figures)");
+  e.log_det = figures[0].cast<double>();
+  e.baseline_log_det = figures[1].cast<double>();
+  e.max_velocity_ratio = figures[2].cast<double>();
+  e.baseline_scale = figures[3].cast<double>();
+  const py::tuple work = pickleState(t[8], 5, "Excitation (work)");
+  e.evaluations = work[0].cast<int>();
+  e.velocity_checks = work[1].cast<int>();
+  e.starts = work[2].cast<int>();
+  e.feasible = work[3].cast<bool>();
+  e.solve_seconds = work[4].cast<double>();
+  return e;
+}
+
 // optimize and its result.
 void bindOptimize(py::module_& m) {
   py::class_<OptimizeResult, std::shared_ptr<OptimizeResult>>(m, "OptimizeResult",
@@ -334,7 +364,8 @@ void bindExcitation(py::module_& m) {
             table << e.t, e.u;
             core::writeCsv(pathArgument(path, "path"), names, table);
           },
-          py::arg("path"), "Writes the inputs table (t, u1..un) of `armopt excite --out`.");
+          py::arg("path"), "Writes the inputs table (t, u1..un) of `armopt excite --out`.")
+      .def(py::pickle(&excitationState, &excitationFromState));
 
   m.def(
       "design_excitation",
