@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 namespace ai = armopt::identification;
@@ -130,4 +131,52 @@ TEST(Excite, TraceCriterionAndTimeBudget) {
   const ai::ExcitationResult quick = ai::designExcitation(model, o);
   EXPECT_LT(quick.starts, 50);
   EXPECT_TRUE(quick.feasible);
+}
+
+// README ("armopt excite"): for the default arm, `armopt excite --model examples/models/arm3.json
+// --duration 10 --rate 100` (defaults: 3 harmonics, +-10 N m, +-2 pi rad/s, sigma_q 1e-3 rad,
+// angles only, seed 0) predicts 0.424, 0.296, 0.718 and 0.437 times the sum-of-sines input's
+// standard errors (density1..3, friction). Its first start, from the sum-of-sines input, is the
+// winning one, so one start gives that very design at a quarter of the cost (~4-7 s of CPU); the
+// slow test below checks that the four starts pick it. The design is deterministic for a seed
+// (no time budget), so the figures are asserted to the digits the command prints.
+namespace {
+
+ai::ExcitationResult readmeDesign(int starts) {
+  ai::ExcitationOptions o;
+  o.duration = 10.0;
+  o.rate = 100.0;
+  o.starts = starts;
+  return ai::designExcitation(ad::loadModel(ARMOPT_SOURCE_DIR "/examples/models/arm3.json"), o);
+}
+
+void expectReadmeRatios(const ai::ExcitationResult& r) {
+  ASSERT_TRUE(r.feasible);
+  ASSERT_EQ(r.predicted_std.size(), 4);
+  const double readme[4] = {0.424, 0.296, 0.718, 0.437};
+  for (int j = 0; j < 4; ++j) {
+    const double ratio = r.predicted_std[j] / r.baseline_std[j];
+    std::printf("%s: predicted std %.4g of the sum of sines'\n", r.parameters[j].c_str(), ratio);
+    EXPECT_NEAR(ratio, readme[j], 0.0005) << r.parameters[j];
+  }
+  EXPECT_NEAR(r.log_det, -83.5, 0.05);              // printed %.4g
+  EXPECT_NEAR(r.baseline_log_det, -76.71, 0.005);  // the same
+  EXPECT_LE(r.max_velocity_ratio, 1.0);
+}
+
+}  // namespace
+
+TEST(Excite, ReadmeDesignFromTheSumOfSinesStart) {
+  const ai::ExcitationResult r = readmeDesign(1);
+  std::printf("one start: %d evaluations, %.3f s\n", r.evaluations, r.solve_seconds);
+  expectReadmeRatios(r);
+}
+
+// The default design itself (four starts, ~15-30 s of CPU: labelled slow).
+TEST(SlowExcite, ReadmeDefaultDesignIsItsFirstStart) {
+  const ai::ExcitationResult all = readmeDesign(ai::ExcitationOptions{}.starts);
+  std::printf("%d starts: %d evaluations, %.3f s\n", all.starts, all.evaluations, all.solve_seconds);
+  EXPECT_EQ(all.starts, 4);
+  expectReadmeRatios(all);
+  EXPECT_EQ(all.u, readmeDesign(1).u);
 }

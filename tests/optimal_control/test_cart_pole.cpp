@@ -1,4 +1,12 @@
 // Kelly's cart-pole swing-up (SIAM Review 59(4), 2017, appendix E) against CasADi + Ipopt.
+//
+// The reference costs (58.8076660920 HS N = 100, 58.8076421659 HS N = 50, 59.1477573234
+// trapezoidal N = 50) are CasADi + Ipopt optima of the problem below (Kelly's constants in
+// systems.hpp, d = 1 m, T = 2 s, |u| <= 20 N, |q1| <= 2 d) with the same transcription and N.
+// The CasADi and Ipopt versions, options and initial guess they were solved with were not
+// recorded beside them, and CasADi is not packaged for Debian 12, so they cannot be re-derived
+// here. armopt at tol 1e-10 from its linear guess reproduces each to its last quoted digit
+// (within 3e-11: the same NLP and local optimum); the assertions are to 1e-7 relative.
 
 #include <cmath>
 #include <cstdio>
