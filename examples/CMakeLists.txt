@@ -30,8 +30,11 @@ endforeach()
 # custom_optimizer.cpp is a user's own NLopt loop: it includes nlopt.hpp itself.
 target_link_libraries(example_custom_optimizer PRIVATE NLopt::nlopt)
 
-# Every example runs under ctest, each in a few seconds; exit 0 means it reached its goal (the
-# gradient check passed, the solve succeeded, the fit converged).
+# Every example runs under ctest; exit 0 means it reached its goal: custom_optimizer's gradient
+# check passed, min_torque's solve succeeded, identify_from_csv's fit converged, and swing_up's
+# solve succeeded and its verdict was printed (its problem does not reach its 1e-4 tolerance:
+# refinement stops with a stagnation warning naming the intervals, which is the finding, not a
+# failure; swing_up.cpp says why). swing_up takes ~10-15 s of CPU (the joint-load limit).
 if(BUILD_TESTING OR ARMOPT_BUILD_TESTS OR NOT DEFINED ARMOPT_BUILD_TESTS)
   enable_testing()
   set(example_out ${CMAKE_CURRENT_BINARY_DIR})
