@@ -16,6 +16,7 @@ add_library(armopt_control
   src/plant_distribution.cpp
   src/monte_carlo.cpp
   src/track.cpp
+  src/mpc.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
 set_target_properties(armopt_control PROPERTIES EXPORT_NAME control)

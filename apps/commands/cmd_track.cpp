@@ -1,8 +1,9 @@
 // `armopt track --problem P --traj T.csv [--plant PLANT.json] --out LOG.csv --summary S.json
-//  [--controller tvlqr|lqr|open-loop|pd] [--rate HZ] [--hold S] [--q D] [--r D] [--qf D] [--kp D]
+//  [--controller tvlqr|lqr|open-loop|pd|mpc] [--rate HZ] [--hold S] [--q D] [--r D] [--qf D] [--kp D]
 //  [--kd D] [--noise-q S] [--noise-qd S] [--delay K] [--sense x|q] [--seed N] [--monte-carlo N
 //  [--spread density=S,friction=S | --from-fit FIT.json]] [--success-tol TOL] [--threads T]
-//  [--gains-out F.csv|F.json] [--json]`
+//  [--gains-out F.csv|F.json] [--mpc-rate HZ] [--horizon S] [--mpc-budget wall-clock|iterations]
+//  [--mpc-iterations N] [--json]`
 //
 // An optimized trajectory tracked on a plant (control::track): parses the options, runs the one
 // library call, writes the log, the summary and the gains, prints the report (or the summary with
@@ -29,9 +30,8 @@ namespace aoc = armopt::arm_optimal_control;
 struct TrackArgs {
   std::string problem, traj, plant, out, summary, gains_out;
   std::string controller = "tvlqr";
-  std::string q, r, qf, kp, kd, spread, from_fit, sense = "x";
+  std::string q, r, qf, kp, kd, spread, from_fit, sense = "x", mpc_budget;
   ac::TrackOptions options;
-  std::optional<double> mpc_rate, horizon;
 };
 
 Eigen::VectorXd list(const std::string& text, const char* what) {
@@ -42,8 +42,7 @@ int runTrack(TrackArgs& a, const armopt::app::GlobalOptions& global) {
   using armopt::app::NamedFile;
   ac::TrackOptions& o = a.options;
   o.controller = ac::parseTrackController(a.controller);
-  if (a.mpc_rate || a.horizon)
-    throw std::invalid_argument("--mpc-rate and --horizon belong to --controller mpc, which is not available yet");
+  if (!a.mpc_budget.empty()) o.mpc_budget = ac::parseMpcBudget(a.mpc_budget);
   o.sense = ac::parseSensing(a.sense);
   o.q_diagonal = list(a.q, "--q");
   o.r_diagonal = list(a.r, "--r");
@@ -80,8 +79,8 @@ std::function<int()> setupTrack(CLI::App& parent, armopt::app::GlobalOptions& gl
   auto a = std::make_shared<TrackArgs>();
   ac::TrackOptions& o = a->options;
   CLI::App* sub = parent.add_subcommand(
-      "track", "track an optimized trajectory on a plant in closed loop (TVLQR, LQR, PD or open loop), optionally "
-               "over Monte Carlo plants");
+      "track", "track an optimized trajectory on a plant in closed loop (TVLQR, LQR, PD, MPC or open loop), "
+               "optionally over Monte Carlo plants");
   sub->add_option("--problem", a->problem, "problem file the trajectory was optimized for (JSON)")
       ->required()
       ->type_name("P.json");
@@ -94,7 +93,7 @@ std::function<int()> setupTrack(CLI::App& parent, armopt::app::GlobalOptions& gl
   sub->add_option("--summary", a->summary, "summary JSON (errors, saturation, effort, loads, Monte Carlo)")
       ->required()
       ->type_name("S.json");
-  sub->add_option("--controller", a->controller, "tvlqr, lqr, open-loop or pd (mpc: not available yet)")
+  sub->add_option("--controller", a->controller, "tvlqr, lqr, open-loop, pd or mpc")
       ->capture_default_str()
       ->type_name("NAME");
   sub->add_option("--rate", o.rate, "controller rate (Hz), zero-order hold")->capture_default_str()->type_name("HZ");
@@ -135,18 +134,30 @@ std::function<int()> setupTrack(CLI::App& parent, armopt::app::GlobalOptions& gl
   sub->add_option("--success-tol", o.success_tolerance, "success: final error after the hold <= this (rad)")
       ->capture_default_str()
       ->type_name("TOL");
-  sub->add_option("--threads", o.threads, "Monte Carlo threads (0: all cores; the result does not depend on it)")
+  sub->add_option("--threads", o.threads,
+                  "Monte Carlo threads (0: all cores; the result does not depend on it); MPC runs serially (Ipopt "
+                  "with Debian's sequential MUMPS is not thread-safe): 1 only")
       ->capture_default_str()
       ->type_name("T");
   sub->add_option("--gains-out", a->gains_out, "write the TVLQR gains (K_k, S_k, x_ref, u_ff per tick), CSV or JSON "
                                                "by extension")
       ->type_name("F");
   sub->add_option_function<double>(
-         "--mpc-rate", [a](const double& v) { a->mpc_rate = v; }, "MPC re-solve rate (Hz): not available yet")
+         "--mpc-rate", [&o](const double& v) { o.mpc_rate = v; },
+         "MPC re-solve rate (Hz; default 20); --rate must be a whole multiple of it")
       ->type_name("HZ");
   sub->add_option_function<double>(
-         "--horizon", [a](const double& v) { a->horizon = v; }, "MPC horizon (s): not available yet")
+         "--horizon", [&o](const double& v) { o.horizon = v; },
+         "MPC horizon (s; default 1), a whole number of re-solve periods")
       ->type_name("S");
+  sub->add_option("--mpc-budget", a->mpc_budget,
+                  "MPC: wall-clock (a re-solve over the period overruns and keeps the previous plan) or iterations "
+                  "(only the iteration cap counts: reproducible); default wall-clock")
+      ->type_name("B");
+  sub->add_option_function<int>(
+         "--mpc-iterations", [&o](const int& v) { o.mpc_iterations = v; },
+         "MPC: Ipopt iterations per re-solve (default 20); a re-solve that needs more overruns")
+      ->type_name("N");
   armopt::app::addJsonFlag(*sub, global);
   sub->footer(
       "The exit code is 0 when the run completes, whatever its success, and 1 for bad input. Formats: docs/formats.md "

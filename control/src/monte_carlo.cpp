@@ -68,6 +68,7 @@ MonteCarloResult runMonteCarlo(const PlantDistribution& distribution, const Trac
   const int n = options.plants;
   int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, n);
+  if (!controller.threadSafe()) threads = 1;  // e.g. MPC: Ipopt with sequential MUMPS
 
   MonteCarloResult result;
   result.plants.resize(static_cast<std::size_t>(n));
@@ -106,6 +107,10 @@ MonteCarloResult runMonteCarlo(const PlantDistribution& distribution, const Trac
   result.names = distribution.names();
   result.mean = distribution.mean();
   result.notes = distribution.notes();
+  if (!controller.threadSafe() && options.threads != 1)
+    result.notes.push_back("the " + controller.name() +
+                           " controller is not thread-safe (Ipopt with Debian's sequential MUMPS): the plants ran "
+                           "serially, on 1 thread");
   result.success_rate = static_cast<double>(result.successes) / n;
   result.success_tolerance = options.closed_loop.success_tolerance;
   result.final_error_quantiles = {quantile(errors, 0.5), quantile(errors, 0.95), quantile(errors, 1.0)};

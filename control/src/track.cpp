@@ -45,9 +45,16 @@ void validate(const TrackOptions& o, int n) {
   if (o.sense == Sensing::Angles)
     throw std::invalid_argument("--sense q (angles only, velocities from a Kalman filter) is not available yet: "
                                 "use --sense x");
-  const bool gains_used = o.controller == TrackController::Tvlqr || o.controller == TrackController::Lqr;
+  const bool mpc = o.controller == TrackController::Mpc;
+  const bool gains_used = o.controller == TrackController::Tvlqr || o.controller == TrackController::Lqr || mpc;
   if (!gains_used && (o.q_diagonal.size() || o.r_diagonal.size()))
-    throw std::invalid_argument("--q and --r weigh the LQR designs: use them with --controller tvlqr or lqr");
+    throw std::invalid_argument("--q and --r weigh the LQR and MPC designs: use them with --controller tvlqr, lqr or mpc");
+  if (!mpc && (o.mpc_rate || o.horizon || o.mpc_iterations || o.mpc_budget))
+    throw std::invalid_argument("--mpc-rate, --horizon, --mpc-budget and --mpc-iterations belong to --controller mpc");
+  if (mpc && o.monte_carlo > 0 && o.threads > 1)
+    throw std::invalid_argument("--threads " + std::to_string(o.threads) +
+                                ": MPC runs its Monte Carlo plants serially (Ipopt with Debian's sequential MUMPS is "
+                                "not thread-safe): give --threads 1 or leave it out");
   if (o.controller != TrackController::Tvlqr && o.qf_diagonal.size())
     throw std::invalid_argument("--qf is TVLQR's terminal weight: use it with --controller tvlqr");
   if (o.controller != TrackController::Pd && (o.kp.size() || o.kd.size()))
@@ -68,6 +75,17 @@ Eigen::MatrixXd diagonalOr(const Eigen::VectorXd& given, Eigen::Index size, bool
   return broadcastDiagonal(given, size, positive, what).asDiagonal();
 }
 
+MpcOptions mpcOptions(const TrackOptions& o, const Eigen::MatrixXd& Q, const Eigen::MatrixXd& R) {
+  MpcOptions m;
+  if (o.mpc_rate) m.rate = *o.mpc_rate;
+  if (o.horizon) m.horizon = *o.horizon;
+  if (o.mpc_iterations) m.max_iterations = *o.mpc_iterations;
+  if (o.mpc_budget) m.budget = *o.mpc_budget;
+  m.Q = Q;
+  m.R = R;
+  return m;
+}
+
 std::unique_ptr<Controller> makeController(const TrackOptions& o, std::shared_ptr<const TrackingReference> ref,
                                            std::shared_ptr<const Tvlqr>& gains) {
   const int n = ref->nu();
@@ -84,6 +102,9 @@ std::unique_ptr<Controller> makeController(const TrackOptions& o, std::shared_pt
     }
     case TrackController::Lqr:
       return std::make_unique<LqrController>(makeLqrController(ref, Q, R));
+    case TrackController::Mpc:
+      // Its first solve (MpcStats::prepare_seconds) is made by the run's reset().
+      return makeMpcController(ref, mpcOptions(o, Q, R));
     case TrackController::OpenLoop:
       return std::make_unique<OpenLoopController>(ref);
     case TrackController::Pd: {
@@ -95,6 +116,22 @@ std::unique_ptr<Controller> makeController(const TrackOptions& o, std::shared_pt
     }
   }
   throw std::invalid_argument("track: unknown controller");
+}
+
+std::string mpcReport(const MpcStats& m, const MpcOptions& o) {
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "MPC                    %d re-solves at %g Hz (period %.1f ms), horizon %g s on %d intervals, %s "
+                "budget, at most %d iterations\n  solve time             median %.2f ms, p95 %.2f ms, max %.2f ms "
+                "against the %.1f ms period: %s\n  iterations             median %g, p95 %g, max %d\n  overruns  "
+                "             %d (previous plan kept), failures %d; first solve %.1f ms, %d iterations (before the "
+                "run)\n",
+                m.ticks, 1.0 / m.period, 1e3 * m.period, m.horizon, m.intervals, mpcBudgetName(o.budget).c_str(),
+                o.max_iterations, 1e3 * m.seconds_median, 1e3 * m.seconds_p95, 1e3 * m.seconds_max, 1e3 * m.period,
+                m.real_time ? "real time (p95 within the period)" : "NOT real time (p95 over the period)",
+                m.iterations_median, m.iterations_p95, m.iterations_max, m.overruns, m.failures,
+                1e3 * m.prepare_seconds, m.prepare_iterations);
+  return line;
 }
 
 nlohmann::json named(const std::vector<std::string>& names, const Eigen::VectorXd& v) {
@@ -110,9 +147,8 @@ TrackController parseTrackController(const std::string& name) {
   if (name == "lqr") return TrackController::Lqr;
   if (name == "open-loop") return TrackController::OpenLoop;
   if (name == "pd") return TrackController::Pd;
-  if (name == "mpc")
-    throw std::invalid_argument("--controller mpc is not available yet: use tvlqr, lqr, open-loop or pd");
-  throw std::invalid_argument("--controller: unknown controller \"" + name + "\" (use tvlqr, lqr, open-loop or pd)");
+  if (name == "mpc") return TrackController::Mpc;
+  throw std::invalid_argument("--controller: unknown controller \"" + name + "\" (use tvlqr, lqr, open-loop, pd or mpc)");
 }
 
 std::string trackControllerName(TrackController c) {
@@ -121,8 +157,15 @@ std::string trackControllerName(TrackController c) {
     case TrackController::Lqr: return "lqr";
     case TrackController::OpenLoop: return "open-loop";
     case TrackController::Pd: return "pd";
+    case TrackController::Mpc: return "mpc";
   }
   return "?";
+}
+
+MpcBudget parseMpcBudget(const std::string& name) {
+  if (name == "wall-clock") return MpcBudget::WallClock;
+  if (name == "iterations") return MpcBudget::Iterations;
+  throw std::invalid_argument("--mpc-budget: \"" + name + "\" is neither wall-clock nor iterations");
 }
 
 Sensing parseSensing(const std::string& name) {
@@ -208,6 +251,10 @@ TrackResult track(const arm_optimal_control::ArmProblem& problem, const optimal_
   c.seed = o.seed;
   c.success_tolerance = o.success_tolerance;
   result.nominal = simulateClosedLoop(distribution->nominal(), *result.reference, *controller, c);
+  if (const auto* mpc = dynamic_cast<const MpcController*>(controller.get())) {
+    result.mpc = mpc->stats();
+    result.mpc_options = mpc->options();
+  }
   if (o.monte_carlo > 0) {
     MonteCarloOptions m;
     m.plants = o.monte_carlo;
@@ -223,6 +270,7 @@ nlohmann::json trackSummaryJson(const TrackResult& r) {
   nlohmann::json j = closedLoopSummaryJson(r.nominal);
   j["design_seconds"] = r.design_seconds;
   j["plant"] = named(r.parameter_names, r.nominal_parameters);
+  if (r.mpc) j["mpc"] = mpcStatsJson(*r.mpc, r.mpc_options);
   if (r.monte_carlo) {
     nlohmann::json mc = monteCarloJson(*r.monte_carlo);
     for (const char* key : {"success_rate", "final_error_quantiles", "worst_plant"}) {
@@ -268,6 +316,7 @@ std::string trackReport(const TrackResult& r) {
   std::snprintf(line, sizeof line, "success                %s (final error <= %g rad)\n", c.success ? "yes" : "no",
                 c.success_tolerance);
   s << line;
+  if (r.mpc) s << mpcReport(*r.mpc, r.mpc_options);
   if (r.monte_carlo) {
     const MonteCarloResult& m = *r.monte_carlo;
     std::snprintf(line, sizeof line,

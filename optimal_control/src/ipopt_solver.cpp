@@ -7,6 +7,7 @@
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
@@ -82,14 +83,24 @@ using Clock = std::chrono::steady_clock;
 class TranscriptionNlp : public Ipopt::TNLP {
  public:
   TranscriptionNlp(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, Eigen::VectorXd g_scaling,
-                   bool exact_hessian)
-      : tr_(tr), z0_(z0), duals_(duals), g_scaling_(std::move(g_scaling)), exact_hessian_(exact_hessian) {}
+                   HessianMode hessian)
+      : tr_(tr), z0_(z0), duals_(duals), g_scaling_(std::move(g_scaling)), hessian_(hessian) {}
+
+  // The next start of a session (IpoptSession): its point and multipliers, the outcome cleared.
+  void restart(const Eigen::VectorXd& z0, const Duals* duals) {
+    z0_ = z0;
+    duals_ = duals;
+    finalized = have_iterate = false;
+    solver_return = Ipopt::UNASSIGNED;
+    error.clear();
+    last_x_.resize(0);
+  }
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag, IndexStyleEnum& index_style) override {
     n = tr_.numVariables();
     m = tr_.numConstraints();
     nnz_jac_g = static_cast<Index>(tr_.jacobianRows().size());
-    nnz_h_lag = exact_hessian_ ? static_cast<Index>(tr_.hessianRows().size()) : 0;
+    nnz_h_lag = hessian_ != HessianMode::LimitedMemory ? static_cast<Index>(tr_.hessianRows().size()) : 0;
     index_style = C_STYLE;
     return true;
   }
@@ -153,7 +164,7 @@ class TranscriptionNlp : public Ipopt::TNLP {
       iterate = last_x_;
       have_iterate = true;
     }
-    return true;
+    return Clock::now() < deadline;  // false: User_Requested_Stop
   }
 
   bool eval_jac_g(Index n, const Number* x, bool /*new_x*/, Index /*m*/, Index nele_jac, Index* iRow, Index* jCol,
@@ -168,14 +179,15 @@ class TranscriptionNlp : public Ipopt::TNLP {
 
   bool eval_h(Index n, const Number* x, bool /*new_x*/, Number obj_factor, Index m, const Number* lambda,
               bool /*new_lambda*/, Index nele_hess, Index* iRow, Index* jCol, Number* values) override {
-    if (!exact_hessian_) return false;
+    if (hessian_ == HessianMode::LimitedMemory) return false;
     if (values == nullptr) {
       std::copy(tr_.hessianRows().begin(), tr_.hessianRows().end(), iRow);
       std::copy(tr_.hessianCols().begin(), tr_.hessianCols().end(), jCol);
       return true;
     }
     return guarded(
-        [&] { tr_.hessianValues(ConstMap(x, n), obj_factor, ConstMap(lambda, m), Map(values, nele_hess)); });
+        [&] { tr_.hessianValues(ConstMap(x, n), obj_factor, ConstMap(lambda, m), Map(values, nele_hess),
+                                hessian_ == HessianMode::Exact); });
   }
 
   void finalize_solution(Ipopt::SolverReturn status, Index n, const Number* x, const Number* z_L, const Number* z_U,
@@ -192,6 +204,7 @@ class TranscriptionNlp : public Ipopt::TNLP {
 
   bool finalized = false;
   bool have_iterate = false;
+  Clock::time_point deadline = Clock::time_point::max();  // IpoptOptions::wall_time_limit
   Eigen::VectorXd iterate;  // the last accepted iterate (intermediate_callback)
   Ipopt::SolverReturn solver_return = Ipopt::UNASSIGNED;
   Eigen::VectorXd z, z_lower, z_upper, lambda_;
@@ -221,7 +234,7 @@ class TranscriptionNlp : public Ipopt::TNLP {
   Eigen::VectorXd z0_;
   const Duals* duals_;
   Eigen::VectorXd g_scaling_;
-  bool exact_hessian_;
+  HessianMode hessian_;
 };
 
 
@@ -267,8 +280,7 @@ void setTextOption(Ipopt::IpoptApplication& app, const std::string& key, const s
   }
 }
 
-Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, const IpoptOptions& options) {
-  const auto start = Clock::now();
+void checkStart(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals) {
   if (z0.size() != tr.numVariables())
     throw std::invalid_argument("solveIpopt: z0 has " + std::to_string(z0.size()) + " entries, expected " +
                                 std::to_string(tr.numVariables()));
@@ -284,23 +296,28 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
         (duals->z_lower.array() < 0.0).any() || (duals->z_upper.array() < 0.0).any())
       throw std::invalid_argument("solveIpopt: the multipliers must be finite, and z_lower, z_upper >= 0");
   }
-  const bool exact = options.hessian == HessianMode::Exact;
-  std::string scaling_method;
-  if (options.scaling == "defects") scaling_method = "user-scaling";
-  else if (options.scaling == "gradient-based" || options.scaling == "none") scaling_method = options.scaling;
-  else
-    throw std::invalid_argument("solveIpopt: scaling must be \"defects\", \"gradient-based\" or \"none\", got \"" +
-                                options.scaling + "\"");
+}
 
-  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
-  Ipopt::SmartPtr<Ipopt::OptionsList> o = app->Options();
+std::string scalingMethod(const IpoptOptions& options) {
+  if (options.scaling == "defects") return "user-scaling";
+  if (options.scaling == "gradient-based" || options.scaling == "none") return options.scaling;
+  throw std::invalid_argument("solveIpopt: scaling must be \"defects\", \"gradient-based\" or \"none\", got \"" +
+                              options.scaling + "\"");
+}
+
+// Every option of one solve. A session sets them again before each solve, so the warm-start ones
+// are also switched off explicitly (Ipopt's defaults) for a start without multipliers.
+void configure(Ipopt::IpoptApplication& app, const IpoptOptions& options, const Duals* duals, bool session) {
+  Ipopt::SmartPtr<Ipopt::OptionsList> o = app.Options();
   bool ok = o->SetIntegerValue("print_level", options.print_level);
   if (options.print_level <= 0) ok = o->SetStringValue("sb", "yes") && ok;  // no banner
   ok = o->SetNumericValue("tol", options.tol) && ok;
   ok = o->SetIntegerValue("max_iter", options.max_iter) && ok;
   ok = o->SetStringValue("linear_solver", options.linear_solver) && ok;
-  ok = o->SetStringValue("hessian_approximation", exact ? "exact" : "limited-memory") && ok;
-  ok = o->SetStringValue("nlp_scaling_method", scaling_method) && ok;
+  // Gauss-Newton is a Hessian of the transcription's own, given to Ipopt as "exact".
+  ok = o->SetStringValue("hessian_approximation",
+                         options.hessian == HessianMode::LimitedMemory ? "limited-memory" : "exact") && ok;
+  ok = o->SetStringValue("nlp_scaling_method", scalingMethod(options)) && ok;
   ok = o->SetNumericValue("acceptable_tol", options.acceptable_tol) && ok;
   ok = o->SetNumericValue("acceptable_constr_viol_tol", options.acceptable_constr_viol_tol) && ok;
   ok = o->SetIntegerValue("acceptable_iter", options.acceptable_iter) && ok;
@@ -314,41 +331,48 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
     // The barrier the earlier solve ended with (never below Ipopt's mu_min default 1e-11).
     const double mu = std::isfinite(duals->barrier) && duals->barrier > 0.0 ? std::max(duals->barrier, 1e-11) : w.mu_init;
     ok = o->SetNumericValue("mu_init", mu) && ok;
+  } else if (session) {
+    ok = o->SetStringValue("warm_start_init_point", "no") && ok;
+    ok = o->SetNumericValue("mu_init", 0.1) && ok;
   }
   for (const auto& [k, v] : options.string_options) ok = o->SetStringValue(k, v) && ok;
   for (const auto& [k, v] : options.numeric_options) ok = o->SetNumericValue(k, v) && ok;
   for (const auto& [k, v] : options.integer_options) ok = o->SetIntegerValue(k, v) && ok;
   if (!ok) throw std::invalid_argument("solveIpopt: Ipopt refused one of armopt's own options (a bug: please report it)");
-  for (const auto& [k, v] : options.text_options) setTextOption(*app, k, v);
+  for (const auto& [k, v] : options.text_options) setTextOption(app, k, v);
+}
 
-  Eigen::VectorXd scaling;
-  if (options.scaling == "defects") scaling = tr.constraintScaling(z0);
-  Ipopt::SmartPtr<TranscriptionNlp> nlp = new TranscriptionNlp(tr, z0, duals, scaling, exact);
+void setDeadline(TranscriptionNlp& nlp, Clock::time_point start, const IpoptOptions& options) {
+  nlp.deadline = Clock::time_point::max();
+  if (std::isfinite(options.wall_time_limit))
+    nlp.deadline = start + std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>(std::max(options.wall_time_limit, 0.0)));
+}
 
+// The Result of a finished (or failed) solve.
+Result collect(const Transcription& tr, Ipopt::IpoptApplication& app, const TranscriptionNlp& nlp,
+               Ipopt::ApplicationReturnStatus status, const Eigen::VectorXd& z0, const IpoptOptions& options,
+               Clock::time_point start, Clock::time_point t_opt, double function_seconds_before) {
   Result r;
   r.solver = "ipopt";
-  // An empty file name: no ipopt.opt is read from the working directory.
-  Ipopt::ApplicationReturnStatus status = app->Initialize("");
-  const auto t_opt = Clock::now();
-  if (status == Ipopt::Solve_Succeeded) status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
-  r.function_seconds = nlp->function_seconds;
+  r.function_seconds = nlp.function_seconds - function_seconds_before;
   r.solver_seconds = std::chrono::duration<double>(Clock::now() - t_opt).count() - r.function_seconds;
-
   r.status = status_name(status);
-  r.detail = solver_return_name(nlp->solver_return);
-  if (!nlp->error.empty()) r.detail += "; callback error: " + nlp->error;
+  r.detail = solver_return_name(nlp.solver_return);
+  if (!nlp.error.empty()) r.detail += "; callback error: " + nlp.error;
   r.success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
   r.acceptable = status == Ipopt::Solved_To_Acceptable_Level;
-  if (Ipopt::IsValid(app->Statistics())) r.iterations = app->Statistics()->IterationCount();
-  r.hessian = exact ? detail::exactHessianNote(tr) : "limited-memory";
-  if (nlp->finalized) {
-    r.z = nlp->z;
-    r.lambda = nlp->lambda_;
-    r.z_lower = nlp->z_lower;
-    r.z_upper = nlp->z_upper;
-    r.barrier = nlp->barrier;
-  } else if (nlp->have_iterate) {
-    r.z = nlp->iterate;
+  if (Ipopt::IsValid(app.Statistics())) r.iterations = app.Statistics()->IterationCount();
+  r.hessian = options.hessian == HessianMode::Exact ? detail::exactHessianNote(tr)
+                                                     : std::string(hessianModeName(options.hessian));
+  if (nlp.finalized) {
+    r.z = nlp.z;
+    r.lambda = nlp.lambda_;
+    r.z_lower = nlp.z_lower;
+    r.z_upper = nlp.z_upper;
+    r.barrier = nlp.barrier;
+  } else if (nlp.have_iterate) {
+    r.z = nlp.iterate;
     r.iterate = "last iterate";
   } else {
     r.z = z0;
@@ -357,6 +381,23 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
   detail::complete(tr, r);
   r.solve_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return r;
+}
+
+Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, const IpoptOptions& options) {
+  const auto start = Clock::now();
+  checkStart(tr, z0, duals);
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  configure(*app, options, duals, false);
+  Eigen::VectorXd scaling;
+  if (options.scaling == "defects") scaling = tr.constraintScaling(z0);
+  Ipopt::SmartPtr<TranscriptionNlp> nlp =
+      new TranscriptionNlp(tr, z0, duals, scaling, options.hessian);
+  // An empty file name: no ipopt.opt is read from the working directory.
+  Ipopt::ApplicationReturnStatus status = app->Initialize("");
+  const auto t_opt = Clock::now();
+  setDeadline(*nlp, start, options);
+  if (status == Ipopt::Solve_Succeeded) status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
+  return collect(tr, *app, *nlp, status, z0, options, start, t_opt, 0.0);
 }
 
 }  // namespace
@@ -369,8 +410,58 @@ Result solveIpopt(const Transcription& tr, const Eigen::VectorXd& z0, const Dual
   return solve(tr, z0, &duals, options);
 }
 
+struct IpoptSession::Impl {
+  const Transcription& tr;
+  IpoptOptions options;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<TranscriptionNlp> nlp;
+  bool started = false;
+};
+
+IpoptSession::IpoptSession(const Transcription& transcription, IpoptOptions options)
+    : impl_(std::make_unique<Impl>(Impl{transcription, std::move(options), nullptr, nullptr, false})) {
+  scalingMethod(impl_->options);  // refuses a bad name now
+}
+
+IpoptSession::~IpoptSession() = default;
+
+IpoptOptions& IpoptSession::options() { return impl_->options; }
+
+Result IpoptSession::solve(const Eigen::VectorXd& z0, const Duals* duals) {
+  Impl& s = *impl_;
+  const auto start = Clock::now();
+  checkStart(s.tr, z0, duals);
+  if (!s.started) {
+    s.app = IpoptApplicationFactory();
+    configure(*s.app, s.options, duals, true);
+    Eigen::VectorXd scaling;
+    if (s.options.scaling == "defects") scaling = s.tr.constraintScaling(z0);
+    s.nlp = new TranscriptionNlp(s.tr, z0, duals, scaling, s.options.hessian);
+    const Ipopt::ApplicationReturnStatus init = s.app->Initialize("");
+    if (init != Ipopt::Solve_Succeeded) {
+      const auto t = Clock::now();
+      return collect(s.tr, *s.app, *s.nlp, init, z0, s.options, start, t, 0.0);
+    }
+  } else {
+    configure(*s.app, s.options, duals, true);
+    s.nlp->restart(z0, duals);
+  }
+  const double before = s.nlp->function_seconds;
+  const auto t_opt = Clock::now();
+  setDeadline(*s.nlp, start, s.options);
+  const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(Ipopt::GetRawPtr(s.nlp));
+  const Ipopt::ApplicationReturnStatus status = s.started ? s.app->ReOptimizeTNLP(tnlp) : s.app->OptimizeTNLP(tnlp);
+  s.started = true;
+  return collect(s.tr, *s.app, *s.nlp, status, z0, s.options, start, t_opt, before);
+}
+
 std::string_view hessianModeName(HessianMode mode) {
-  return mode == HessianMode::Exact ? "exact" : "limited-memory";
+  switch (mode) {
+    case HessianMode::Exact: return "exact";
+    case HessianMode::LimitedMemory: return "limited-memory";
+    case HessianMode::GaussNewton: return "gauss-newton";
+  }
+  return "?";
 }
 
 HessianMode hessianModeFromName(std::string_view name) {

@@ -230,6 +230,15 @@ double Transcription::cost(const ConstVectorRef& z) const {
   for (int j = 0; j < nodes(); ++j) effort += quad_weight_(j) * z.segment(controlIndex(j), nu_).squaredNorm();
   double J = problem_.cost.effort * T * effort + problem_.cost.time * T;
   if (hasPeak()) J += problem_.cost.peak * z(peak_index_);
+  if (const TrackingCost* c = trackingCost()) {
+    Eigen::VectorXd dx(nx_), du(nu_);
+    for (int j = 0; j < nodes(); ++j) {
+      dx = z.segment(stateIndex(j), nx_) - c->x_ref.col(j);
+      du = z.segment(controlIndex(j), nu_) - c->u_ref.col(j);
+      J += T * quad_weight_(j) * (dx.dot(c->Q * dx) + du.dot(c->R * du));
+    }
+    J += dx.dot(c->Qf * dx);  // dx of the last node
+  }
   return J;
 }
 
@@ -245,6 +254,15 @@ void Transcription::costGradient(const ConstVectorRef& z, VectorRef grad) const 
   }
   if (freeTime()) grad(time_index_) = we * effort + problem_.cost.time;
   if (hasPeak()) grad(peak_index_) = problem_.cost.peak;
+  if (const TrackingCost* c = trackingCost()) {
+    for (int j = 0; j < nodes(); ++j) {
+      const double w = 2.0 * T * quad_weight_(j);
+      grad.segment(stateIndex(j), nx_).noalias() += w * c->Q * (z.segment(stateIndex(j), nx_) - c->x_ref.col(j));
+      grad.segment(controlIndex(j), nu_).noalias() += w * c->R * (z.segment(controlIndex(j), nu_) - c->u_ref.col(j));
+    }
+    const int last = nodes() - 1;
+    grad.segment(stateIndex(last), nx_).noalias() += 2.0 * c->Qf * (z.segment(stateIndex(last), nx_) - c->x_ref.col(last));
+  }
 }
 
 void Transcription::defects(const ConstVectorRef& z, const NodeData& d, VectorRef g) const {
@@ -345,7 +363,7 @@ void Transcription::jacobianValues(const ConstVectorRef& z, VectorRef values) co
 }
 
 void Transcription::hessianValues(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
-                                   VectorRef values) const {
+                                   VectorRef values, bool constraint_curvature) const {
   const int M = nodes(), nz = nx_ + nu_;
   const double T = finalTime(z);
   if (lambda.size() != m_) fail("lambda has " + std::to_string(lambda.size()) + " entries, expected " + std::to_string(m_));
@@ -367,13 +385,22 @@ void Transcription::hessianValues(const ConstVectorRef& z, double obj_factor, co
   for (int j = 0; j < M; ++j) {
     const auto x = z.segment(stateIndex(j), nx_);
     const auto u = z.segment(controlIndex(j), nu_);
-    dynamics_->hessian(x, u, mu.col(j), H);
-    H *= T;
-    if (path_) {
+    if (constraint_curvature) {
+      dynamics_->hessian(x, u, mu.col(j), H);
+      H *= T;
+    } else {
+      H.setZero();
+    }
+    if (path_ && constraint_curvature) {
       path_->hessian(x, u, lambda.segment(path_row0_ + j * ng_, ng_), Hg);
       H += Hg;
     }
     H.diagonal().tail(nu_).array() += obj_factor * 2.0 * we * T * quad_weight_(j);
+    if (const TrackingCost* c = trackingCost()) {
+      H.topLeftCorner(nx_, nx_) += (obj_factor * 2.0 * T * quad_weight_(j)) * c->Q;
+      H.bottomRightCorner(nu_, nu_) += (obj_factor * 2.0 * T * quad_weight_(j)) * c->R;
+      if (j == M - 1) H.topLeftCorner(nx_, nx_) += (obj_factor * 2.0) * c->Qf;
+    }
     for (int r = 0; r < nz; ++r)
       for (int c = 0; c <= r; ++c) values(e++) = H(r, c);
   }
@@ -387,6 +414,43 @@ void Transcription::hessianValues(const ConstVectorRef& z, double obj_factor, co
       for (int c = 0; c < nz; ++c) values(e++) = r(c);
     }
   }
+}
+
+void Transcription::setInitialState(const ConstVectorRef& x0) {
+  if (x0.size() != nx_) fail("setInitialState: x0 has " + std::to_string(x0.size()) + " entries, expected nx = " + std::to_string(nx_));
+  if (!x0.allFinite()) fail("setInitialState: x0 must be finite");
+  problem_.initial_state = x0;
+}
+
+void Transcription::setTrackingCost(TrackingCost cost) {
+  if (freeTime()) fail("a tracking cost needs a fixed final time (its references are given at the node times)");
+  const auto check = [](const Eigen::MatrixXd& m, Eigen::Index rows, Eigen::Index cols, const char* name) {
+    if (m.rows() != rows || m.cols() != cols)
+      fail(std::string("tracking cost: ") + name + " is " + std::to_string(m.rows()) + " x " + std::to_string(m.cols()) +
+           ", expected " + std::to_string(rows) + " x " + std::to_string(cols));
+    if (!m.allFinite()) fail(std::string("tracking cost: ") + name + " must be finite");
+  };
+  check(cost.Q, nx_, nx_, "Q");
+  check(cost.R, nu_, nu_, "R");
+  check(cost.Qf, nx_, nx_, "Qf");
+  check(cost.x_ref, nx_, nodes(), "x_ref");
+  check(cost.u_ref, nu_, nodes(), "u_ref");
+  tracking_ = std::move(cost);
+}
+
+void Transcription::setTrackingReference(const Eigen::Ref<const Eigen::MatrixXd>& x_ref,
+                                         const Eigen::Ref<const Eigen::MatrixXd>& u_ref) {
+  if (!trackingCost()) fail("setTrackingReference: set a tracking cost first (setTrackingCost)");
+  if (x_ref.rows() != nx_ || x_ref.cols() != nodes() || u_ref.rows() != nu_ || u_ref.cols() != nodes())
+    fail("setTrackingReference: x_ref must be nx x nodes and u_ref nu x nodes");
+  tracking_.x_ref = x_ref;
+  tracking_.u_ref = u_ref;
+}
+
+void Transcription::setTerminalWeight(const Eigen::Ref<const Eigen::MatrixXd>& Qf) {
+  if (!trackingCost()) fail("setTerminalWeight: set a tracking cost first (setTrackingCost)");
+  if (Qf.rows() != nx_ || Qf.cols() != nx_ || !Qf.allFinite()) fail("setTerminalWeight: Qf must be a finite nx x nx matrix");
+  tracking_.Qf = Qf;
 }
 
 bool Transcription::hessianIsExact() const {

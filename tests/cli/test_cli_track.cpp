@@ -1,7 +1,8 @@
 // `armopt track` end to end on SU-1 (examples/problems/swing_up.json, optimized once per test
 // process by `armopt optimize`): bad input refused with one line and no file; the log is honest
 // (each row re-integrated by an independent fixed-step RK4 gives the next); the summary's numbers
-// follow from the log; the Monte Carlo result does not depend on --threads; gains and fit files.
+// follow from the log; the Monte Carlo result does not depend on --threads; gains and fit files;
+// MPC in the iteration budget (reproducible) with its re-solve statistics.
 #include "cli_helpers.hpp"
 
 #include "armopt/dynamics/simulate.hpp"
@@ -56,8 +57,7 @@ TEST_F(CliTrack, BadInputIsRefusedWithOneLineAndNoFile) {
   const std::string traj = su1Trajectory();
   const auto before = files();
   const std::string p = "armopt track: ";
-  expectFailure(track({"--controller", "mpc"}), p, {"mpc", "not available yet"}, before);
-  expectFailure(track({"--controller", "lqg"}), p, {"lqg", "tvlqr, lqr, open-loop or pd"}, before);
+  expectFailure(track({"--controller", "lqg"}), p, {"lqg", "tvlqr, lqr, open-loop, pd or mpc"}, before);
   expectFailure(track({"--sense", "q"}), p, {"--sense q", "not available yet"}, before);
   expectFailure(track({"--q", "1,2"}), p, {"--q"}, before);
   expectFailure(track({"--r", "0"}), p, {"--r"}, before);
@@ -71,7 +71,12 @@ TEST_F(CliTrack, BadInputIsRefusedWithOneLineAndNoFile) {
   expectFailure(track({"--monte-carlo", "3", "--from-fit", "missing.json"}), p, {"missing.json"}, before);
   expectFailure(track({"--rate", "0"}), p, {"--rate"}, before);
   expectFailure(track({"--delay", "-1"}), p, {"--delay"}, before);
-  expectFailure(track({"--horizon", "1"}), p, {"--horizon", "not available yet"}, before);
+  expectFailure(track({"--horizon", "1"}), p, {"--horizon", "--controller mpc"}, before);
+  expectFailure(track({"--controller", "mpc", "--mpc-rate", "30"}), p, {"--mpc-rate", "divide"}, before);
+  expectFailure(track({"--controller", "mpc", "--horizon", "0.33"}), p, {"--horizon", "whole number"}, before);
+  expectFailure(track({"--controller", "mpc", "--mpc-budget", "cpu"}), p, {"--mpc-budget", "cpu"}, before);
+  expectFailure(track({"--controller", "mpc", "--monte-carlo", "2", "--threads", "2"}), p,
+                {"--threads", "serially", "not thread-safe"}, before);
   expectFailure(track({}, "nodir/log.csv"), p, {"nodir"}, before);
   expectFailure(track({}, traj), p, {"--out", "--traj"}, before);
   expectFailure(track({}, "same.csv", "same.csv"), p, {"--out", "--summary"}, before);
@@ -222,6 +227,36 @@ TEST_F(CliTrack, GainsAndTheOtherControllers) {
   EXPECT_FALSE(summary()["success"].get<bool>());
   const auto pd = track({"--controller", "pd", "--kp", "80", "--kd", "8,8,4"});
   expectSuccess(pd);
+}
+
+TEST_F(CliTrack, MpcReportsItsResolves) {
+  // The iteration budget: the same run on every machine. 20 Hz re-solves of a 1 s horizon (the
+  // defaults) on a plant 10 % heavier.
+  const auto r = track({"--controller", "mpc", "--mpc-budget", "iterations", "--plant", plantFile(1.1, 1.0), "--json"});
+  expectSuccess(r);
+  const nlohmann::json s = nlohmann::json::parse(r.out);
+  EXPECT_EQ(s, summary());
+  EXPECT_EQ(s["controller"], "mpc");
+  EXPECT_TRUE(s["success"].get<bool>());
+  EXPECT_LE(s["max_tracking_error"].get<double>(), 0.5);
+  const nlohmann::json& m = s["mpc"];
+  EXPECT_DOUBLE_EQ(m["rate"].get<double>(), 20.0);
+  EXPECT_DOUBLE_EQ(m["horizon"].get<double>(), 1.0);
+  EXPECT_EQ(m["intervals"].get<int>(), 20);
+  EXPECT_EQ(m["budget"], "iterations");
+  EXPECT_EQ(m["ticks"].get<int>(), 81);  // 3 s + 1 s at 20 Hz, both ends
+  EXPECT_EQ(m["accepted"].get<int>() + m["overruns"].get<int>() + m["failures"].get<int>(), 81);
+  for (const char* q : {"median", "p95", "max"}) EXPECT_GT(m["solve_seconds"][q].get<double>(), 0.0) << q;
+  EXPECT_LE(m["iterations"]["max"].get<int>(), m["max_iterations"].get<int>());
+  EXPECT_EQ(m["real_time"].get<bool>(), m["solve_seconds"]["p95"].get<double>() <= m["period"].get<double>());
+  // The log has one row per 100 Hz tick, as for every controller; the text report has the MPC lines.
+  EXPECT_EQ(armopt::core::readCsv(path("log.csv")).rows(), 401);
+  const auto text = track({"--controller", "mpc", "--mpc-budget", "iterations", "--plant", plantFile(1.1, 1.0)},
+                          "log2.csv", "s2.json");
+  expectSuccess(text);
+  for (const char* w : {"MPC", "re-solves at 20 Hz", "solve time", "overruns"})
+    EXPECT_NE(text.out.find(w), std::string::npos) << w;
+  EXPECT_EQ(readFile(work() / "log.csv"), readFile(work() / "log2.csv"));  // reproducible
 }
 
 }  // namespace

@@ -17,7 +17,8 @@
 //   TvlqrController      u = u_ff,k - K_k (x - x_ref,k), then u_hold - K_inf (x - x_f)
 //                        (control/include/armopt/control/tvlqr.hpp);
 //   JointPdController    u = u_ff,k + kp .* (q_ref,k - q) + kd .* (qd_ref,k - qd), a baseline;
-//   CallbackController   any std::function, at a given period, for C++ users.
+//   CallbackController   any std::function, at a given period, for C++ users;
+//   MpcController        receding-horizon re-solves of the collocation problem (mpc.hpp).
 // None saturates: the simulator (or the motor driver) clamps to the torque bounds.
 #pragma once
 
@@ -46,6 +47,9 @@ class Controller {
   virtual void reset() {}
   virtual void control(double t, const Eigen::Ref<const Eigen::VectorXd>& x_measured, Eigen::Ref<Eigen::VectorXd> u) = 0;
   virtual std::unique_ptr<Controller> clone() const = 0;
+  // False when clones must not run on threads at once (MPC: Ipopt with Debian's sequential MUMPS
+  // is not thread-safe); runMonteCarlo then runs the plants serially.
+  virtual bool threadSafe() const { return true; }
   // Continuous controllers: the times where u(t) has kinks (the integrator lands on them).
   virtual std::span<const double> breakpoints() const { return {}; }
 };

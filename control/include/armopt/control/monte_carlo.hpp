@@ -94,6 +94,7 @@ struct MonteCarloOptions {
   // Plant i draws from seed + i (0, as the closed loop's noise).
   std::uint64_t seed = 0;
   // Worker threads; 0 = std::thread::hardware_concurrency(). The result does not depend on it.
+  // A controller that is not threadSafe() (MPC) runs on 1, with a note.
   int threads = 0;
   // Every run's settings (hold, noise levels, delay, success tolerance, integrator); the noise
   // seed is replaced per plant (above).

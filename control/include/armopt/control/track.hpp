@@ -8,6 +8,8 @@
 //   lqr        the hold's discrete LQR gain about the whole reference (makeLqrController);
 //   open-loop  the control interpolant itself;
 //   pd         u_ff + kp (q_ref - q) + kd (qd_ref - qd);
+//   mpc        receding-horizon re-solves along it (mpc.hpp: mpc_rate, horizon, the budget), run
+//              serially in a Monte Carlo batch (Ipopt with sequential MUMPS is not thread-safe);
 // Q, R (and Qf) are diagonals here, one entry broadcasting, as `armopt lqr`. The closed loop is
 // simulateClosedLoop (closed_loop.hpp) on the nominal plant; with monte_carlo > 0 it is followed by
 // runMonteCarlo (monte_carlo.hpp) on plants from the spreads or from the fit file, whose centre is
@@ -19,6 +21,7 @@
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/control/closed_loop.hpp"
 #include "armopt/control/monte_carlo.hpp"
+#include "armopt/control/mpc.hpp"
 #include "armopt/control/tvlqr.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/optimal_control/problem.hpp"
@@ -33,11 +36,12 @@
 
 namespace armopt::control {
 
-enum class TrackController { Tvlqr, Lqr, OpenLoop, Pd };
-// "tvlqr", "lqr", "open-loop", "pd"; "mpc" is refused as not available yet, anything else with the
-// list of names.
+enum class TrackController { Tvlqr, Lqr, OpenLoop, Pd, Mpc };
+// "tvlqr", "lqr", "open-loop", "pd", "mpc"; anything else is refused with the list of names.
 TrackController parseTrackController(const std::string& name);
 std::string trackControllerName(TrackController c);
+// "wall-clock" or "iterations" (mpc.hpp's budgets).
+MpcBudget parseMpcBudget(const std::string& name);
 
 // What the controller measures: the whole state, or the angles only (velocities then estimated).
 enum class Sensing { State, Angles };
@@ -75,6 +79,12 @@ struct TrackOptions {
   int threads = 0;
   // The caller will export the gains: refused up front for a controller that has none (not tvlqr).
   bool export_gains = false;
+  // MPC (controller mpc only; refused with another): re-solve rate (Hz) and horizon (s), unset =
+  // MpcOptions' 20 Hz and 1 s; the budget and the iteration cap per re-solve (MpcOptions explains
+  // them; Iterations makes a run reproducible).
+  std::optional<double> mpc_rate, horizon;
+  std::optional<MpcBudget> mpc_budget;
+  std::optional<int> mpc_iterations;
 
   // PD defaults (N m/rad, N m s/rad): on the shipped arm's shoulder (about 1 kg m^2 about its axis)
   // kp = 50 gives a natural frequency of ~7 rad/s and kd = 10 about critical damping; the
@@ -89,6 +99,8 @@ struct TrackResult {
   std::shared_ptr<const TrackingReference> reference;
   std::shared_ptr<const Tvlqr> gains;  // tvlqr only
   ClosedLoopResult nominal;            // the run on the nominal plant (LOG.csv)
+  std::optional<MpcStats> mpc;         // mpc: the nominal run's re-solves
+  MpcOptions mpc_options;              // mpc: as used
   std::optional<MonteCarloResult> monte_carlo;
   std::string plant_source;            // "spread" or the fit file's path, with Monte Carlo
   PlantSpread spread;                  // as used, with spreads
@@ -101,7 +113,7 @@ TrackResult track(const arm_optimal_control::ArmProblem& problem, const optimal_
                   const dynamics::Model& plant, const TrackOptions& options = {});
 
 // closedLoopSummaryJson of the nominal run (docs/formats.md, "Closed-loop summary JSON") plus
-// "design_seconds", "plant": {name: value}, and with Monte Carlo "success_rate",
+// "design_seconds", "plant": {name: value}, with mpc "mpc" (mpcStatsJson), and with Monte Carlo "success_rate",
 // "final_error_quantiles", "worst_plant" and "monte_carlo" (monteCarloJson's other fields, and
 // "source", "spread").
 nlohmann::json trackSummaryJson(const TrackResult& result);

@@ -4,6 +4,7 @@
 
 #include <limits>
 #include <map>
+#include <memory>
 #include <string_view>
 #include <string>
 #include <utility>
@@ -34,10 +35,16 @@ struct WarmStartOptions {
 };
 
 /// Second derivatives of the Lagrangian: the transcription's (exact where its dynamics and path
-/// constraint say so, see Result::hessian) or Ipopt's limited-memory quasi-Newton approximation.
-enum class HessianMode { Exact, LimitedMemory };
-/// "exact" / "limited-memory" (the problem file's names) and back; fromName throws
-/// std::invalid_argument naming the accepted names.
+/// constraint say so, see Result::hessian), Ipopt's limited-memory quasi-Newton approximation, or
+/// the Gauss-Newton one: the cost's Hessian alone, without the constraints' curvature (positive
+/// semi-definite, so no inertia correction, and no second derivatives of the dynamics). For
+/// least-squares costs whose residuals are small at the optimum, such as a tracking cost (model
+/// predictive control: H. G. Bock, "Recent advances in parameter identification techniques for
+/// ODE", 1983; M. Diehl et al., SIAM J. Control Optim. 43(5), 2005, §3), where it converges fast.
+enum class HessianMode { Exact, LimitedMemory, GaussNewton };
+/// "exact" / "limited-memory" / "gauss-newton" and back; fromName accepts the problem file's names
+/// only ("exact", "limited-memory": Gauss-Newton suits tracking costs, not a problem file's) and
+/// throws std::invalid_argument naming them.
 std::string_view hessianModeName(HessianMode mode);
 HessianMode hessianModeFromName(std::string_view name);
 
@@ -57,6 +64,11 @@ struct IpoptOptions {
   double acceptable_tol = 1e-6;
   double acceptable_constr_viol_tol = 1e-6;
   int acceptable_iter = 15;
+  /// Wall-clock seconds after which the solve stops at the end of the current iteration
+  /// (status User_Requested_Stop, the last accepted iterate kept): a real-time deadline, e.g. a
+  /// model predictive controller's period. Ipopt 3.11 (Debian 12) has max_cpu_time but no
+  /// max_wall_time. Infinity = none.
+  double wall_time_limit = std::numeric_limits<double>::infinity();
   int print_level = 0;            // 0 = silent (no banner either); 5 = Ipopt's usual log
   std::string linear_solver = "mumps";
   /// "defects" (default): user scaling, defect rows times 1/h_k at the initial guess (see
@@ -95,5 +107,26 @@ Result solveIpopt(const Transcription& transcription, const Eigen::VectorXd& z0,
 /// transcription (a dual vector belongs to one mesh and layout only).
 Result solveIpopt(const Transcription& transcription, const Eigen::VectorXd& z0, const Duals& duals,
                    const IpoptOptions& options = {});
+
+/// Repeated solves of one NLP whose values change between solves but not its structure (a
+/// receding horizon: Transcription::setInitialState, setTrackingReference). One IpoptApplication
+/// is kept: the first solve is OptimizeTNLP, the later ones ReOptimizeTNLP, which re-reads the
+/// bounds, the options and the starting point but keeps Ipopt's algorithm objects and MUMPS's
+/// symbolic analysis of the KKT matrix. Each solve is as solveIpopt (with or without duals) with
+/// options(); the transcription must outlive the session. Not thread-safe (no Ipopt is).
+class IpoptSession {
+ public:
+  IpoptSession(const Transcription& transcription, IpoptOptions options = {});
+  ~IpoptSession();
+  IpoptSession(const IpoptSession&) = delete;
+  IpoptSession& operator=(const IpoptSession&) = delete;
+  /// Changes apply from the next solve.
+  IpoptOptions& options();
+  Result solve(const Eigen::VectorXd& z0, const Duals* duals = nullptr);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 }  // namespace armopt::optimal_control

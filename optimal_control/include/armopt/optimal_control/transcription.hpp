@@ -36,6 +36,16 @@
 
 namespace armopt::optimal_control {
 
+/// A quadratic tracking cost, added to the problem's weighted cost (as in model predictive control:
+/// J. B. Rawlings, D. Q. Mayne, M. M. Diehl, Model Predictive Control: Theory, Computation, and
+/// Design, 2nd ed., Nob Hill 2017, §1.3 and §2.2):
+///     int (x - x_ref)' Q (x - x_ref) + (u - u_ref)' R (u - u_ref) dt  +  (x(T) - x_ref(T))' Qf (x(T) - x_ref(T)),
+/// the integral by the transcription's own quadrature over the nodes, the references given per node.
+struct TrackingCost {
+  Eigen::MatrixXd Q, R, Qf;      // nx x nx, nu x nu, nx x nx; symmetric positive semi-definite
+  Eigen::MatrixXd x_ref, u_ref;  // nx x nodes(), nu x nodes()
+};
+
 class Transcription {
  public:
   /// The collocation schemes below.
@@ -105,8 +115,9 @@ class Transcription {
   /// hessian() (see hessianIsExact()).
   const std::vector<int>& hessianRows() const { return hes_rows_; }
   const std::vector<int>& hessianCols() const { return hes_cols_; }
+  /// constraint_curvature false: the cost's part alone (the Gauss-Newton approximation).
   void hessianValues(const ConstVectorRef& z, double obj_factor, const ConstVectorRef& lambda,
-                      VectorRef values) const;
+                      VectorRef values, bool constraint_curvature = true) const;
   bool hessianIsExact() const;
 
   /// Largest |defect| (unscaled, state units) at z.
@@ -118,6 +129,21 @@ class Transcription {
   /// 1 elsewhere. A defect is then an average rate (x_k+1 - x_k)/h_k - mean f, O(1) however fine
   /// the mesh.
   Eigen::VectorXd constraintScaling(const ConstVectorRef& z) const;
+
+  // ---- receding horizon: what changes between solves of one NLP (model predictive control) ----
+  /// Replaces x(0), the fixed first node, in place (no rebuild). Unlike the constructor it does not
+  /// check x0 against the state bounds: a measured state may lie just outside them, and only node 0
+  /// is fixed to it.
+  void setInitialState(const ConstVectorRef& x0);
+  /// Adds (or replaces) a tracking cost. Refused with free final time (the node times, and so the
+  /// references, would move with T), for sizes that do not fit and for non-finite entries.
+  void setTrackingCost(TrackingCost cost);
+  /// Replaces the references of the tracking cost in place (same sizes; no reallocation).
+  void setTrackingReference(const Eigen::Ref<const Eigen::MatrixXd>& x_ref, const Eigen::Ref<const Eigen::MatrixXd>& u_ref);
+  /// Replaces the terminal weight Qf of the tracking cost in place (nx x nx).
+  void setTerminalWeight(const Eigen::Ref<const Eigen::MatrixXd>& Qf);
+  /// The tracking cost, or null.
+  const TrackingCost* trackingCost() const { return tracking_.Q.size() ? &tracking_ : nullptr; }
 
   // ---- guesses and results ----
   /// Linear guess: states interpolated in time from x(0) to x(T) (free entries of x(T) take the
@@ -163,6 +189,7 @@ class Transcription {
   Eigen::VectorXd quad_weight_;       // per node: cost weight c_j (integral = T sum c_j L_j)
   Eigen::VectorXd path_lower_, path_upper_;
   std::vector<int> jac_rows_, jac_cols_, hes_rows_, hes_cols_;
+  TrackingCost tracking_;             // empty Q = none
 };
 
 /// Trapezoidal collocation (Betts ch. 4; Kelly sec. 3): knots only, control linear between
