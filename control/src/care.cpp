@@ -188,6 +188,10 @@ double relativeChange(const Eigen::MatrixXd& next, const Eigen::MatrixXd& previo
   return (next - previous).norm() / std::max(next.norm(), kTiny);
 }
 
+Eigen::VectorXd symmetricEigenvalues(const Eigen::Ref<const Eigen::MatrixXd>& M) {
+  return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(M, Eigen::EigenvaluesOnly).eigenvalues();
+}
+
 double stabilityMeasure(const Eigen::MatrixXd& M, TimeDomain domain) {
   const Eigen::VectorXcd e = sortedEigenvalues(M);
   double m = -std::numeric_limits<double>::infinity();
@@ -243,19 +247,18 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
   if (asymmetry(R) > options.symmetry_tolerance)
     throw std::invalid_argument(who + ": R must be symmetric (relative asymmetry " + internal::formatNumber(asymmetry(R)) + ")");
   CheckedWeights w{0.5 * (Q + Q.transpose()), 0.5 * (R + R.transpose())};
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eq(w.Q, Eigen::EigenvaluesOnly);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> er(w.R, Eigen::EigenvaluesOnly);
+  const Eigen::VectorXd q_eigenvalues = symmetricEigenvalues(w.Q), r_eigenvalues = symmetricEigenvalues(w.R);
   // Rounding in assembling Q = C'C leaves eigenvalues down to about -n eps ||Q||; a margin of
   // 1000 times that accepts any assembled Q and still refuses a genuinely indefinite one.
   const double q_floor = -static_cast<double>(n) * 1e3 * std::numeric_limits<double>::epsilon() *
-                         std::max(eq.eigenvalues().cwiseAbs().maxCoeff(), kTiny);
-  if (eq.eigenvalues()[0] < q_floor)
+                         std::max(q_eigenvalues.cwiseAbs().maxCoeff(), kTiny);
+  if (q_eigenvalues[0] < q_floor)
     throw std::invalid_argument(who + ": Q must be positive semi-definite (smallest eigenvalue " +
-                                internal::formatNumber(eq.eigenvalues()[0]) + "): a negative state cost is not a regulator's");
-  if (!(er.eigenvalues()[0] >
-        static_cast<double>(m) * std::numeric_limits<double>::epsilon() * er.eigenvalues().cwiseAbs().maxCoeff()))
+                                internal::formatNumber(q_eigenvalues[0]) + "): a negative state cost is not a regulator's");
+  if (!(r_eigenvalues[0] >
+        static_cast<double>(m) * std::numeric_limits<double>::epsilon() * r_eigenvalues.cwiseAbs().maxCoeff()))
     throw std::invalid_argument(who + ": R must be positive definite (smallest eigenvalue " +
-                                internal::formatNumber(er.eigenvalues()[0]) + "): every input needs a positive cost");
+                                internal::formatNumber(r_eigenvalues[0]) + "): every input needs a positive cost");
   requireStabilizable(A, B, domain, options.rank_tolerance, who);
   requireDetectable(A, w.Q, domain, options.rank_tolerance, who);
   return w;
@@ -269,18 +272,7 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
 double careResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                     const Eigen::Ref<const Eigen::MatrixXd>& S) {
-  // In extended precision (64-bit mantissa): the terms cancel to the residual, and evaluating
-  // them in double would put a floor of ~eps ||S|| ||B|| ||R^-1 B'S|| under the very quantity
-  // the solvers are judged by; in long double that floor is 2000 times lower.
-  using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(), r = R.cast<long double>(),
-             s = S.cast<long double>();
-  const MatL AtS = a.transpose() * s, SA = s * a;
-  const MatL F = b.transpose() * s;
-  const MatL SGS = F.transpose() * r.llt().solve(F);
-  const MatL residual = AtS + SA - SGS + q;
-  const long double scale = AtS.norm() + SA.norm() + SGS.norm() + q.norm();
-  return static_cast<double>(residual.norm() / std::max(scale, static_cast<long double>(kTiny)));
+  return internal::careResidualExtended(A, B, Q, R, S).relative;
 }
 
 namespace {
@@ -358,19 +350,11 @@ Eigen::MatrixXd bassGain(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G, con
   return llt.solve(RinvBt.transpose()).transpose();  // R^-1 B' Z^-1 (Z symmetric)
 }
 
-// A'S + SA - SGS + Q, accumulated in extended precision and rounded once (classical iterative
-// refinement: the correction can only be as good as the residual it is solved from, and in double
-// the cancelling terms leave a floor of ~eps ||S|| ||B|| ||R^-1 B'S||). SGS = F'R^-1 F with
-// F = B'S, which stays small along the directions where a barely controllable mode makes S huge.
+// A'S + SA - SGS + Q in extended precision, rounded once (classical iterative refinement: the
+// correction can only be as good as the residual it is solved from).
 Eigen::MatrixXd residualMatrix(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& R,
                                const Eigen::MatrixXd& Q, const Eigen::MatrixXd& S) {
-  using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL s = S.cast<long double>();
-  const MatL AtS = A.cast<long double>().transpose() * s;
-  const MatL F = B.cast<long double>().transpose() * s;
-  const MatL residual =
-      AtS + AtS.transpose() - F.transpose() * R.cast<long double>().llt().solve(F) + Q.cast<long double>();
-  return residual.cast<double>();
+  return internal::careResidualExtended(A, B, Q, R, S).matrix;
 }
 
 // Kleinman's Newton steps from S in increment form: with A_c = A - G S, the next iterate is

@@ -66,12 +66,7 @@ RiccatiSolution dareDoubling(const Eigen::MatrixXd& A, const Eigen::MatrixXd& G,
 // (iterative refinement: the correction is only as good as the residual it is solved from).
 Eigen::MatrixXd residualMatrix(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, const Eigen::MatrixXd& Q,
                                const Eigen::MatrixXd& R, const Eigen::MatrixXd& S) {
-  using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL a = A.cast<long double>(), b = B.cast<long double>(), s = S.cast<long double>();
-  const MatL BtSA = b.transpose() * s * a;
-  const MatL R_hat = R.cast<long double>() + b.transpose() * s * b;
-  const MatL residual = a.transpose() * s * a - s - BtSA.transpose() * R_hat.llt().solve(BtSA) + Q.cast<long double>();
-  return residual.cast<double>();
+  return internal::dareResidualExtended(A, B, Q, R, S).matrix;
 }
 
 // K = (R + B'SB)^-1 B'S A.
@@ -153,17 +148,7 @@ RiccatiSolution dareNewton(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B, c
 double dareResidual(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& B,
                     const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                     const Eigen::Ref<const Eigen::MatrixXd>& S) {
-  // In extended precision, as careResidual: the measure must not be limited by its own rounding.
-  using MatL = Eigen::Matrix<long double, Eigen::Dynamic, Eigen::Dynamic>;
-  const MatL a = A.cast<long double>(), b = B.cast<long double>(), q = Q.cast<long double>(), r = R.cast<long double>(),
-             s = S.cast<long double>();
-  const MatL AtSA = a.transpose() * s * a;
-  const MatL BtSA = b.transpose() * s * a;
-  const MatL R_hat = r + b.transpose() * s * b;
-  const MatL correction = BtSA.transpose() * R_hat.llt().solve(BtSA);
-  const MatL residual = AtSA - s - correction + q;
-  const long double scale = AtSA.norm() + s.norm() + correction.norm() + q.norm();
-  return static_cast<double>(residual.norm() / std::max(scale, static_cast<long double>(kTiny)));
+  return internal::dareResidualExtended(A, B, Q, R, S).relative;
 }
 
 RiccatiSolution discreteAlgebraicRiccatiEquation(const Eigen::Ref<const Eigen::MatrixXd>& A,

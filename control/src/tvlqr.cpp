@@ -1,12 +1,13 @@
 // TVLQR: period-map Jacobians along the reference, the backward Riccati recursion, export.
 #include "armopt/control/tvlqr.hpp"
 
+#include "riccati_internal.hpp"
+
 #include "armopt/arm_optimal_control/arm_dynamics.hpp"
 #include "armopt/core/io.hpp"
 #include "armopt/core/json.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
@@ -28,7 +29,7 @@ void requireWeights(const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref
   if (!symmetric(Q) || !symmetric(R) || !symmetric(Qf))
     throw std::invalid_argument(who + ": Q, R and Qf must be symmetric");
   const auto minEigen = [](const Eigen::Ref<const Eigen::MatrixXd>& M) {
-    return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(M, Eigen::EigenvaluesOnly).eigenvalues().minCoeff();
+    return internal::symmetricEigenvalues(M).minCoeff();
   };
   if (minEigen(Q) < -1e-12 * std::max(1.0, Q.norm()) || minEigen(Qf) < -1e-12 * std::max(1.0, Qf.norm()))
     throw std::invalid_argument(who + ": Q and Qf must be positive semi-definite (a negative weight rewards deviation)");

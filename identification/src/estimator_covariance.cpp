@@ -67,8 +67,8 @@ void Estimation::covarianceAndIdentifiability() {
   res_.joint_covariance = Eigen::MatrixXd::Constant(nf_ + nx_, nf_ + nx_, kNaN);
   const bool covariance_ok = !single_failed_ && (ceresCovariance(blocks, s2_) || scaledSvdCovariance(s2_));
   if (!covariance_ok && !single_failed_)
-    res_.warnings.push_back("the covariance could not be computed (the information matrix is singular to working "
-                            "precision): no standard errors are given");
+    res_.warnings.emplace_back("the covariance could not be computed (the information matrix is singular to working "
+                               "precision): no standard errors are given");
   res_.covariance = res_.joint_covariance.topLeftCorner(nf_, nf_);
   res_.std = res_.covariance.diagonal().cwiseSqrt();
   res_.correlation = Eigen::MatrixXd::Constant(nf_, nf_, kNaN);
@@ -132,7 +132,9 @@ bool Estimation::scaledSvdCovariance(double s2) {
     if (norms[k] > 0.0) Js.col(k) /= norms[k];
   }
   if (!(norms.array() > 0.0).all() || !Js.allFinite()) return false;
-  const Eigen::BDCSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeThinV);
+  // Jacobi (one-sided, after a column-pivoting QR of the tall J): accurate to the small singular
+  // values this test is about, and J has only as many columns as parameters.
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Js, Eigen::ComputeThinV);
   const Eigen::VectorXd& sv = svd.singularValues();
   if (!(sv.minCoeff() > 1e-7 * sv.maxCoeff())) return false;
   const Eigen::MatrixXd W = norms.cwiseInverse().asDiagonal() * svd.matrixV() * sv.cwiseInverse().asDiagonal();
