@@ -8,6 +8,7 @@
 #include "armopt/app/command.hpp"
 #include "armopt/core/io.hpp"
 #include "armopt/dynamics/model.hpp"
+#include "armopt/dynamics/limits.hpp"
 #include "armopt/dynamics/simulate.hpp"
 
 #include <charconv>
@@ -68,10 +69,11 @@ std::uint64_t parseSeed(const std::string& text) {
   return seed;
 }
 
-void requireNonNegative(double value, const std::string& option, const std::string& unit) {
-  if (!(value >= 0.0) || !std::isfinite(value))
-    throw std::invalid_argument(option + ": must be a finite standard deviation >= 0 (" + unit + "), got " +
-                                armopt::core::formatNumber(value));
+// A noise level in [0, max] (SimulateOptions::max_sigma_q, max_sigma_qd: docs/formats.md).
+void requireNoiseLevel(double value, double max, const std::string& option, const std::string& unit) {
+  if (!(value >= 0.0 && value <= max))
+    throw std::invalid_argument(option + ": must be a standard deviation from 0 to " + armopt::core::formatNumber(max) +
+                                " " + unit + ", got " + armopt::core::formatNumber(value));
 }
 
 int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& global) {
@@ -81,8 +83,8 @@ int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& g
   if (!(o.rtol >= 1e-15 && o.rtol < 1.0))
     throw std::invalid_argument("--rtol: must be in [1e-15, 1) (below 1e-15 it is under rounding error), got " +
                                 armopt::core::formatNumber(o.rtol));
-  requireNonNegative(o.noise_q, "--noise-q", "rad");
-  requireNonNegative(o.noise_qd, "--noise-qd", "rad/s");
+  requireNoiseLevel(o.noise_q, ad::SimulateOptions::max_sigma_q, "--noise-q", "rad");
+  requireNoiseLevel(o.noise_qd, ad::SimulateOptions::max_sigma_qd, "--noise-qd", "rad/s");
   const std::uint64_t seed = parseSeed(o.seed);
   armopt::app::requireOutputPath(o.out, "--out");
   armopt::app::requireDistinctFiles({{"--model", o.model}, {"--inputs", o.inputs}}, {{"--out", o.out}});
@@ -95,6 +97,8 @@ int runSimulate(const SimulateCliOptions& o, const armopt::app::GlobalOptions& g
                                 std::to_string(n) + ", qd1..qd" + std::to_string(n) + ") for the " +
                                 std::to_string(n) + "-joint model " + o.model + ", got " +
                                 std::to_string(x0.size()));
+  if (const std::string what = ad::stateMagnitudeProblem(x0, n); !what.empty())
+    throw std::invalid_argument("--x0: " + what);
 
   ad::Input input;
   if (!o.inputs.empty()) input = ad::Input::zeroOrderHold(armopt::core::readCsv(o.inputs, armopt::app::csvOptions(o.columns)), n);

@@ -94,9 +94,21 @@ void Dopri5::throwTooManySteps(double t, double t1) const {
                          t);
 }
 
-void Dopri5::throwUnderflow(double t, double h) const {
+void Dopri5::throwUnderflow(double t, double h, bool nonfinite) const {
+  if (nonfinite)
+    throw IntegrationError("Dopri5: step size underflow at t = " + formatNumber(t) + " (h = " + formatNumber(h) +
+                               "): the state becomes non-finite (overflow) on every step tried, the solution blows "
+                               "up there; check the model's parameters and the initial state",
+                           t);
   throw IntegrationError("Dopri5: step size underflow at t = " + formatNumber(t) + " (h = " + formatNumber(h) +
                              "): the solution is probably singular or blowing up there, or the problem is stiff",
+                         t);
+}
+
+void Dopri5::throwNonFinite(double t, const Eigen::VectorXd& x) const {
+  throw IntegrationError("Dopri5: the right-hand side is not finite at t = " + formatNumber(t) +
+                             " (state max |x_i| = " + formatNumber(x.cwiseAbs().maxCoeff()) +
+                             "): the dynamics overflowed or the parameters are not physical; stopped there",
                          t);
 }
 

@@ -1,5 +1,7 @@
 #include "armopt/dynamics/model.hpp"
 
+#include "armopt/dynamics/limits.hpp"
+
 #include "armopt/core/io.hpp"  // writeFileAtomically
 #include "armopt/core/json_reader.hpp"
 
@@ -12,6 +14,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace armopt::dynamics {
@@ -54,21 +57,40 @@ std::string frictionKey(const Model& m, std::size_t k) {
   return m.friction.size() == 1 ? std::string("friction") : JsonReader::element("friction", k);
 }
 
+// Every entry of size, a, b and pin within ModelLimits::max_length (m).
+void checkLengths(const Link& l, const JsonReader& r, int i) {
+  for (const auto& [name, v] : {std::pair{"size", &l.size}, std::pair{"a", &l.a}, std::pair{"b", &l.b},
+                                std::pair{"pin", &l.pin}})
+    for (int k = 0; k < 3; ++k)
+      if (std::abs((*v)[k]) > ModelLimits::max_length)
+        r.fail(JsonReader::element(linkKey(i, name), static_cast<std::size_t>(k)),
+               "|value| must be at most " + show(ModelLimits::max_length) + " m, got " + show((*v)[k]));
+}
+
 // The checks of Model::validate, reported in the name of `r` (the file's when loading, so that
 // the message names the file).
 void checkModel(const Model& m, const JsonReader& r) {
   if (m.links.empty()) r.fail("links", "must hold at least one link");
   if (!std::isfinite(m.gravity)) r.fail("gravity", "must be finite, got " + show(m.gravity));
+  if (std::abs(m.gravity) > ModelLimits::max_gravity)
+    r.fail("gravity", "|gravity| must be at most " + show(ModelLimits::max_gravity) + " m/s^2 (100 g), got " +
+                          show(m.gravity));
   if (m.friction.size() != 1 && m.friction.size() != m.links.size())
     r.fail("friction", "must be one number or one per joint (" + std::to_string(m.links.size()) + "), got " +
                            std::to_string(m.friction.size()));
   for (std::size_t k = 0; k < m.friction.size(); ++k)
     if (!std::isfinite(m.friction[k]) || m.friction[k] < 0.0)
       r.fail(frictionKey(m, k), "must be finite and >= 0, got " + show(m.friction[k]));
+    else if (m.friction[k] > ModelLimits::max_friction)
+      r.fail(frictionKey(m, k), "must be at most " + show(ModelLimits::max_friction) + " N m s/rad, got " +
+                                    show(m.friction[k]));
   for (int i = 0; i < m.nq(); ++i) {
     const Link& l = m.links[static_cast<std::size_t>(i)];
     if (!std::isfinite(l.density) || l.density <= 0.0)
       r.fail(linkKey(i, "density"), "must be positive, got " + show(l.density));
+    if (l.density > ModelLimits::max_density)
+      r.fail(linkKey(i, "density"), "must be at most " + show(ModelLimits::max_density) + " kg/m^3, got " +
+                                        show(l.density));
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(l.size[k]) || l.size[k] <= 0.0)
         r.fail(JsonReader::element(linkKey(i, "size"), static_cast<std::size_t>(k)),
@@ -77,6 +99,7 @@ void checkModel(const Model& m, const JsonReader& r) {
     if (!l.a.allFinite()) r.fail(linkKey(i, "a"), "must be finite");
     if (!l.b.allFinite()) r.fail(linkKey(i, "b"), "must be finite");
     if (!l.pin.allFinite()) r.fail(linkKey(i, "pin"), "must be finite");
+    checkLengths(l, r, i);
     const Eigen::Vector3d off = (l.pin - l.a) - l.axis * l.axis.dot(l.pin - l.a);
     if (off.norm() > kPinLineTolerance) {
       std::ostringstream os;
@@ -137,6 +160,30 @@ std::vector<double> frictionFromJson(const json& f, const JsonReader& r, std::si
 }
 
 }  // namespace
+
+std::string stateMagnitudeProblem(const Eigen::VectorXd& x, int n) {
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    const bool angle = i < n;
+    const double limit = angle ? StateLimits::max_angle : StateLimits::max_speed;
+    if (std::isfinite(x[i]) && std::abs(x[i]) <= limit) continue;
+    const std::string name = (angle ? "q" : "qd") + std::to_string((angle ? i : i - n) + 1);
+    return name + " = " + show(x[i]) + " is beyond |" + (angle ? "q| <= 1e4 rad" : "qd| <= 1e3 rad/s") +
+           " (docs/formats.md: state limits)";
+  }
+  return "";
+}
+
+void requirePhysicalParameters(const Eigen::Ref<const Eigen::VectorXd>& densities,
+                               const Eigen::Ref<const Eigen::VectorXd>& friction, const char* who) {
+  for (Eigen::Index i = 0; i < densities.size(); ++i)
+    if (!(densities[i] > 0.0 && std::isfinite(densities[i])))
+      throw std::invalid_argument(std::string(who) + ": density " + std::to_string(i + 1) + " = " + show(densities[i]) +
+                                  " is not physical: a density must be finite and > 0 (kg/m^3)");
+  for (Eigen::Index i = 0; i < friction.size(); ++i)
+    if (!(friction[i] >= 0.0 && std::isfinite(friction[i])))
+      throw std::invalid_argument(std::string(who) + ": friction " + std::to_string(i + 1) + " = " + show(friction[i]) +
+                                  " is not physical: friction must be finite and >= 0 (N m s/rad)");
+}
 
 void Model::validate() const { checkModel(*this, modelReader("model '" + name + "'")); }
 

@@ -2,6 +2,7 @@
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/data.hpp"
+#include "armopt/dynamics/limits.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -152,13 +153,15 @@ void validate(const Model& model, const Eigen::VectorXd& x0, const Input& input,
                                 "' has " + std::to_string(n) + " joints, so x0 = (q1..q" + std::to_string(n) +
                                 ", qd1..qd" + std::to_string(n) + ") needs " + std::to_string(2 * n));
   if (!x0.allFinite()) throw std::invalid_argument("simulate: x0 is not finite");
+  if (const std::string what = stateMagnitudeProblem(x0, n); !what.empty())
+    throw std::invalid_argument("simulate: x0: " + what);
   if (input.kind() == Input::Kind::ZeroOrderHold && input.size() != n)
     throw std::invalid_argument("simulate: the input table has " + std::to_string(input.size()) +
                                 " torques per row, the model '" + model.name + "' has " + std::to_string(n) + " joints");
-  if (!(o.sigma_q >= 0.0) || !std::isfinite(o.sigma_q))
-    throw std::invalid_argument("simulate: sigma_q must be >= 0 (rad), got " + formatNumber(o.sigma_q));
-  if (!(o.sigma_qd >= 0.0) || !std::isfinite(o.sigma_qd))
-    throw std::invalid_argument("simulate: sigma_qd must be >= 0 (rad/s), got " + formatNumber(o.sigma_qd));
+  if (!(o.sigma_q >= 0.0 && o.sigma_q <= SimulateOptions::max_sigma_q))
+    throw std::invalid_argument("simulate: sigma_q must be in [0, 10] rad, got " + formatNumber(o.sigma_q));
+  if (!(o.sigma_qd >= 0.0 && o.sigma_qd <= SimulateOptions::max_sigma_qd))
+    throw std::invalid_argument("simulate: sigma_qd must be in [0, 1000] rad/s, got " + formatNumber(o.sigma_qd));
   if (o.integrator == IntegratorKind::RungeKutta4 && (!(o.rk4_step > 0.0) || !std::isfinite(o.rk4_step)))
     throw std::invalid_argument("simulate: rk4_step must be a positive number of seconds, got " + formatNumber(o.rk4_step));
 }
@@ -295,6 +298,13 @@ SimulationLog simulate(const Model& model, const Eigen::VectorXd& x0, const Inpu
       for (int i = 0; i < n; ++i) log.qd(r, i) += options.sigma_qd * normal(gen);
     }
   }
+  // Never a log with inf or NaN in it (the integrator stops on a non-finite state; this is the
+  // last line of defence, e.g. for a callback input).
+  for (Eigen::Index r = 0; r < log.t.size(); ++r)
+    if (!log.q.row(r).allFinite() || !log.qd.row(r).allFinite() || !log.u.row(r).allFinite())
+      throw core::IntegrationError("simulate: the log is not finite at t = " + formatNumber(log.t[r]) +
+                                       " (sample " + std::to_string(r) + "); nothing is written",
+                                   log.t[r]);
   return log;
 }
 

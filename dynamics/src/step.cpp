@@ -1,10 +1,12 @@
 #include "armopt/dynamics/step.hpp"
 
 #include "armopt/core/differences.hpp"
+#include "armopt/core/io.hpp"
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/data.hpp"
+#include "armopt/dynamics/limits.hpp"
 #include "armopt/dynamics/rnea.hpp"
 
 #include <ceres/jet.h>
@@ -12,6 +14,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 namespace armopt::dynamics {
 
@@ -79,6 +82,13 @@ struct Evaluator {
   }
 };
 
+[[noreturn]] void throwNotPositiveDefinite(const Eigen::MatrixXd& M, Eigen::Index j, double pivot) {
+  throw std::domain_error("DifferentiableStep: the mass matrix is not positive definite (Cholesky pivot " +
+                          std::to_string(j + 1) + " of " + std::to_string(M.rows()) + " is " +
+                          core::formatNumber(pivot) + ", M(1,1) = " + core::formatNumber(M(0, 0)) +
+                          "): the parameters or the state are not physical (a density <= 0, or values that overflow)");
+}
+
 // M = L L^T, Linv = L^-1 and Minv = L^-T L^-1 for a symmetric positive definite M (only its
 // lower triangle is read). Plain loops: at an arm's few joints they cost a fraction of Eigen's
 // dynamic-size LLT and triangular-solve kernels, and they work for any n.
@@ -88,6 +98,8 @@ void invertSpd(const Eigen::MatrixXd& M, Eigen::MatrixXd& Linv, Eigen::MatrixXd&
   for (Eigen::Index j = 0; j < n; ++j) {
     double d = M(j, j);
     for (Eigen::Index k = 0; k < j; ++k) d -= L(j, k) * L(j, k);
+    // Not > 0 (or NaN): M is not positive definite, and every derivative below would be NaN.
+    if (!(d > 0.0 && std::isfinite(d))) throwNotPositiveDefinite(M, j, d);
     L(j, j) = std::sqrt(d);
     const double inv = 1.0 / L(j, j);
     Linv(j, j) = inv;
@@ -174,6 +186,7 @@ void DifferentiableStep::setParameters(const Eigen::Ref<const Eigen::VectorXd>& 
   if (p.size() != np())
     throw std::invalid_argument("DifferentiableStep::setParameters: expected " + std::to_string(np()) +
                                 " parameters (densities, friction), got " + std::to_string(p.size()));
+  requirePhysicalParameters(p.head(nq_), p.tail(nk_), "DifferentiableStep::setParameters");
   p_ = p;
   ws_->plain.p = p_;
   ws_->plain.applyParameters(*model_);

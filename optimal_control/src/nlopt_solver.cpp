@@ -137,6 +137,12 @@ Result solveNlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlop
                                 std::to_string(tr.numVariables()));
   ReducedNlp nlp(tr, z0);
   const unsigned n = nlp.dimension();
+  if (options.algorithm == "LD_SLSQP" && n > static_cast<unsigned>(options.max_slsqp_variables))
+    throw std::invalid_argument(
+        "solveNlopt: LD_SLSQP on " + std::to_string(n) + " free variables, above its cap of " +
+        std::to_string(options.max_slsqp_variables) +
+        " (dense O(n^3) subproblems that NLopt's maxtime cannot interrupt): use fewer transcription.intervals, "
+        "solver.algorithm \"AUGLAG\", or solver \"ipopt\"");
 
   nlopt::opt opt;
   Result r;

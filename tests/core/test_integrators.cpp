@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -316,3 +317,60 @@ TEST(IntegratorDopri5, RejectsBadArguments) {
                std::invalid_argument);
 }
 
+
+// The step cap at its boundary: a run that needs K attempted steps passes with max_steps = K and
+// stops with K - 1, the message naming the cap and the time reached.
+TEST(IntegratorDopri5, StepCapAtItsBoundary) {
+  armopt::core::Dopri5Options opt;
+  opt.rtol = 1e-10;
+  opt.atol = 1e-10;
+  armopt::core::Dopri5 probe(2, opt);
+  VectorXd x = oscillatorExact(0.0);
+  probe.integrate(Oscillator{}, 0.0, 10.0, x);
+  const long needed = probe.stats().steps;
+  ASSERT_GT(needed, 10);
+  opt.max_steps = needed;
+  armopt::core::Dopri5 enough(2, opt);
+  x = oscillatorExact(0.0);
+  EXPECT_NO_THROW(enough.integrate(Oscillator{}, 0.0, 10.0, x));
+  opt.max_steps = needed - 1;
+  armopt::core::Dopri5 short_of(2, opt);
+  x = oscillatorExact(0.0);
+  try {
+    short_of.integrate(Oscillator{}, 0.0, 10.0, x);
+    FAIL() << "expected IntegrationError";
+  } catch (const armopt::core::IntegrationError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("max_steps = " + std::to_string(needed - 1)), std::string::npos) << what;
+    EXPECT_NE(what.find("stopped at t = "), std::string::npos) << what;
+    EXPECT_GT(e.t(), 9.0);
+    EXPECT_LT(e.t(), 10.0);
+  }
+  EXPECT_EQ(armopt::core::Dopri5Options{}.max_steps, 100000);  // docs/formats.md, Limits
+}
+
+// A right-hand side that is not finite at an accepted state stops the run at once, with the time.
+TEST(IntegratorDopri5, NonFiniteRightHandSideStopsWithAMessage) {
+  armopt::core::Dopri5 solver(1);
+  VectorXd x = VectorXd::Ones(1);
+  auto nan_at_start = [](double, const VectorXd&, VectorXd& yd) { yd[0] = std::nan(""); };
+  try {
+    solver.integrate(nan_at_start, 0.0, 1.0, x);
+    FAIL() << "expected IntegrationError";
+  } catch (const armopt::core::IntegrationError& e) {
+    EXPECT_EQ(e.t(), 0.0);
+    EXPECT_NE(std::string(e.what()).find("not finite at t = 0"), std::string::npos) << e.what();
+  }
+  // From t = 0.5 on f overflows: every step past it is non-finite, so the run stops there.
+  auto inf_later = [](double t, const VectorXd&, VectorXd& yd) {
+    yd[0] = t < 0.5 ? 1.0 : std::numeric_limits<double>::infinity();
+  };
+  x = VectorXd::Ones(1);
+  try {
+    solver.integrate(inf_later, 0.0, 1.0, x);
+    FAIL() << "expected IntegrationError";
+  } catch (const armopt::core::IntegrationError& e) {
+    EXPECT_NEAR(e.t(), 0.5, 1e-6);
+    EXPECT_NE(std::string(e.what()).find("non-finite"), std::string::npos) << e.what();
+  }
+}

@@ -5,10 +5,12 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
 #include "armopt/core/json_reader.hpp"
+#include "armopt/dynamics/limits.hpp"
 
 namespace armopt::arm_optimal_control {
 namespace {
@@ -17,6 +19,9 @@ using json = nlohmann::json;
 using core::JsonReader;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// transcription.intervals at most: mesh refinement's own cap (OptimizeOptions::max_intervals).
+// The shipped problems use 50-100; 100000 asked Ipopt for minutes per iteration batch.
+constexpr int kMaxIntervals = 4000;
 
 std::string indexKey(std::string_view key, int i) { return JsonReader::element(key, static_cast<std::size_t>(i)); }
 
@@ -86,6 +91,11 @@ void parseBoundaryConditions(const JsonReader& r, const json& j, int n, optimal_
       if (!e.is_null()) pr.final_state(i) = r.number(e, indexKey("final_state", i));
     }
   }
+  // Free (NaN) final entries are not values: only the given ones are checked.
+  const Eigen::VectorXd given_final = pr.final_state.unaryExpr([](double v) { return std::isnan(v) ? 0.0 : v; });
+  for (const auto& [key, x] : {std::pair<const char*, const Eigen::VectorXd*>{"initial_state", &pr.initial_state},
+                              std::pair<const char*, const Eigen::VectorXd*>{"final_state", &given_final}})
+    if (const std::string what = dynamics::stateMagnitudeProblem(*x, n); !what.empty()) r.fail(key, what);
 }
 
 void parseDuration(const JsonReader& r, const json& jd, optimal_control::Problem& pr) {
@@ -158,7 +168,7 @@ void parseTranscription(const JsonReader& r, const json& jt, TranscriptionSettin
              "expected \"trapezoidal\" or \"hermite-simpson\", got " + JsonReader::describe(jt["method"]));
     }
   }
-  if (jt.contains("intervals")) t.intervals = r.positiveInteger(jt["intervals"], "transcription.intervals", 100000);
+  if (jt.contains("intervals")) t.intervals = r.positiveInteger(jt["intervals"], "transcription.intervals", kMaxIntervals);
   if (jt.contains("tolerance")) t.tolerance = r.positive(jt["tolerance"], "transcription.tolerance");
 }
 

@@ -113,8 +113,11 @@ struct Dopri5Options {
   // Largest step; infinity = only the interval length bounds it (dopri5.f: HMAX = XEND - X).
   // Set it when f has features narrower than the steps could jump over.
   double max_step = std::numeric_limits<double>::infinity();
-  // Attempted steps (accepted and rejected) allowed per integrate() call before IntegrationError:
-  // a guard against a stiff or singular problem looping for ever (dopri5.f: NMAX = 100000).
+  // Attempted steps (accepted and rejected) allowed per integrate() call (one run) before
+  // IntegrationError, which names the cap and the time reached: a guard against a stiff or
+  // singular problem looping for ever (dopri5.f: NMAX = 100000). The shipped uses need far fewer
+  // (a second of the default arm's motion at rtol 1e-10: a few hundred); 1e5 steps of a 3-link
+  // arm take ~0.5 s. Callers integrating long runs in one call raise it (simulate()).
   long max_steps = 100000;
 
   // Throws std::invalid_argument naming the field when an option is out of range.
@@ -143,7 +146,8 @@ class Dopri5 {
   //   stepped across; the integration restarts there (new first-stage evaluation at b itself,
   //   controller memory reset; the step size carries over). Others are ignored.
   // Throws std::invalid_argument on bad arguments (sizes, unsorted times, non-finite x0),
-  // IntegrationError when max_steps is exceeded or the step size underflows.
+  // IntegrationError when max_steps is exceeded, the step size underflows, or the right-hand side
+  // is not finite at an accepted (finite) state; the message names the time reached.
   template <class Rhs, class Observer>
   void integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std::span<const double> outputs,
                  Observer&& observer, std::span<const double> breakpoints = {});
@@ -169,7 +173,8 @@ class Dopri5 {
   double errorNorm(const Eigen::VectorXd& x_old, const Eigen::VectorXd& x_new) const;
   void prepareDense(const Eigen::VectorXd& x, double h);
   [[noreturn]] void throwTooManySteps(double t, double t1) const;
-  [[noreturn]] void throwUnderflow(double t, double h) const;
+  [[noreturn]] void throwUnderflow(double t, double h, bool nonfinite) const;
+  [[noreturn]] void throwNonFinite(double t, const Eigen::VectorXd& x) const;
 
   int n_;
   Dopri5Options opt_;

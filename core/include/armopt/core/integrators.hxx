@@ -151,6 +151,7 @@ void Dopri5::integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std:
   double fac_old = 1e-4;  // PI controller memory (dopri5.f FACOLD)
   bool rejected_last = false;
   long steps_here = 0;
+  bool nonfinite_trial = false;  // the last step tried overflowed (told by the underflow message)
   const double expo1 = 0.2 - opt_.beta * 0.75;
   const double eps = std::numeric_limits<double>::epsilon();
 
@@ -158,6 +159,7 @@ void Dopri5::integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std:
     if (restart) {
       rhs(t, static_cast<const Eigen::VectorXd&>(x), k1_);
       stats_.evaluations += 1;
+      if (!k1_.allFinite()) throwNonFinite(t, x);
       if (first) {
         h_ = opt_.initial_step > 0.0 ? std::min(opt_.initial_step, h_max)
                                      : initialStep(rhs, t, x, std::min(h_max, t_seg - t), t_eval_max);
@@ -175,7 +177,7 @@ void Dopri5::integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std:
       last = true;
     } else if (!(0.1 * h > std::abs(t) * eps) || !(h >= std::numeric_limits<double>::min())) {
       // dopri5.f's test: a step below ~10 ulp of t makes no progress (also catches h -> 0 or NaN).
-      throwUnderflow(t, h);
+      throwUnderflow(t, h, nonfinite_trial);
     }
     const double t_ph = last ? t_seg : t + h;
     const double t_end_eval = last ? t_eval_max : t_ph;
@@ -198,7 +200,8 @@ void Dopri5::integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std:
     stats_.evaluations += 6;
     err_ = h * (c::e1 * k1_ + c::e3 * k3_ + c::e4 * k4_ + c::e5 * k5_ + c::e6 * k6_ + c::e7 * k7_);
     double err = errorNorm(x, xnew_);
-    if (!std::isfinite(err) || !xnew_.allFinite()) err = std::numeric_limits<double>::infinity();
+    nonfinite_trial = !std::isfinite(err) || !xnew_.allFinite();
+    if (nonfinite_trial) err = std::numeric_limits<double>::infinity();
 
     // Step-size proposal (dopri5.f): fac = err^expo1 / fac_old^beta / safety, bounded.
     const double fac11 = std::pow(err, expo1);
@@ -211,6 +214,8 @@ void Dopri5::integrate(Rhs&& rhs, double t0, double t1, Eigen::VectorXd& x, std:
       prepareDense(x, h);
       x.swap(xnew_);
       k1_.swap(k7_);
+      // The state is finite (checked above); a non-finite f there would make every later step fail.
+      if (!k1_.allFinite()) throwNonFinite(t_ph, x);
       t_old_ = t;
       t_new_ = t_ph;
       h_last_ = h;

@@ -78,18 +78,23 @@ struct SimulateOptions {
   // anything a log records.
   double atol = 1e-12;
   // DOPRI5 step budget for the whole run (accepted + rejected), a guard against a run that cannot
-  // finish (stiff, singular). 1e7 allows for minutes of simulated time with an input table at
-  // kHz rates (every row is a breakpoint, so at least one step each) while bounding a hopeless run
-  // to seconds of CPU.
-  long max_steps = 10'000'000;
+  // finish (stiff, singular): past it IntegrationError names the cap and the time reached.
+  // 2e6: ten minutes of an input table at 1 kHz (every row is a breakpoint: one or two steps
+  // each) with a margin, while a 10 s log of the default arm at 100 Hz needs ~3000; a hopeless
+  // run of the 3-link arm stops after ~10 s of CPU (1e7, the former cap, took over a minute).
+  long max_steps = 2'000'000;
   // Largest RK4 step (s). 1 ms: the default arm's fastest motions (swinging periods ~1 s, speeds of
   // a few rad/s) are resolved with a local error ~(h/tau)^5 ~ 1e-12 per step; sample intervals and
   // input rows are always landed on exactly.
   double rk4_step = 1e-3;
   // Standard deviations of iid Gaussian noise added to the recorded q (rad) and qd (rad/s), after
   // integration (the simulated motion itself is noise-free; recorded u is the true u). 0 = none.
+  // At most max_sigma_q and max_sigma_qd (docs/formats.md): beyond them the log is noise alone
+  // (10 rad is a turn and a half), and 1e308 would write inf.
   double sigma_q = 0.0;
   double sigma_qd = 0.0;
+  static constexpr double max_sigma_q = 10.0;     // rad
+  static constexpr double max_sigma_qd = 1000.0;  // rad/s
   // Seed of the std::mt19937_64 that draws the noise (docs/formats.md: seed 0 by default).
   std::uint64_t seed = 0;
 };
@@ -120,7 +125,8 @@ Eigen::VectorXd sampleTimes(double duration, double rate_hz);
 // (the zero-order-hold row at t, or the callback at the true state). Noise: row by row, n draws for
 // q then n for qd from N(0, 1), scaled by sigma_q and sigma_qd (all drawn whenever either sigma is
 // non-zero, so the q noise of a seed does not depend on sigma_qd).
-// Throws std::invalid_argument for x0 of the wrong size or not finite, non-positive or non-finite
+// Throws std::invalid_argument for x0 of the wrong size, not finite or beyond StateLimits (model.hpp),
+// non-positive or non-finite
 // duration or rate, an input for another number of joints, negative noise levels or bad options;
 // IntegrationError when the integration cannot finish.
 SimulationLog simulate(const Model& model, const Eigen::VectorXd& x0, const Input& input, double duration,

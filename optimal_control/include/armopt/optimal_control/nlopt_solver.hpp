@@ -21,7 +21,13 @@ struct NloptOptions {
   /// Success needs every bound and constraint satisfied to this (unscaled).
   double feasibility_tol = 1e-6;
   int max_eval = 20000;
+  /// NLopt's maxtime (s). NLopt checks it between evaluations only, so a run ends within one
+  /// iteration after it; max_slsqp_variables keeps that iteration short.
   double max_seconds = 60.0;
+  /// LD_SLSQP is refused above this many free variables: its quadratic subproblems are dense,
+  /// O(n^3) per iteration, and cannot be interrupted (MT-1 on 50 Hermite-Simpson intervals, 897
+  /// free variables: 3 iterations in 87 s, far past maxtime). 400 keeps an iteration near a second.
+  int max_slsqp_variables = 400;
 };
 
 Result solveNlopt(const Transcription& transcription, const Eigen::VectorXd& z0,
