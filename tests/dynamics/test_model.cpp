@@ -360,6 +360,26 @@ TEST(Model, ValidateRefusesBadModelsBuiltInCode) {
   refused([](Model& m) { m.friction = {0.1, 0.2}; }, {"friction"}, "friction length");
   refused([](Model& m) { m.friction = {std::nan("")}; }, {"friction"}, "NaN friction");
   refused([](Model& m) { m.gravity = std::numeric_limits<double>::infinity(); }, {"gravity"}, "inf gravity");
+  // Magnitude limits (docs/formats.md, Limits): the limit itself passes, the next double does not.
+  const double inf = std::numeric_limits<double>::infinity();
+  auto accepted = [](const std::function<void(Model&)>& edit) {
+    Model m = defaultArm();
+    edit(m);
+    EXPECT_NO_THROW(m.validate());
+  };
+  accepted([](Model& m) { m.gravity = -1e3; });
+  refused([&](Model& m) { m.gravity = std::nextafter(1e3, inf); }, {"gravity", "1000.0 m/s^2"}, "gravity");
+  refused([](Model& m) { m.gravity = 1e30; }, {"gravity", "1e+30"}, "gravity 1e30");
+  accepted([](Model& m) { m.friction = {1e4}; });
+  refused([&](Model& m) { m.friction = {0.1, 0.2, std::nextafter(1e4, inf)}; }, {"friction[2] (joint 3)", "10000.0"},
+          "friction");
+  accepted([](Model& m) { m.links[0].density = 1e5; });
+  refused([&](Model& m) { m.links[0].density = std::nextafter(1e5, inf); }, {"density", "link 1", "100000.0"},
+          "density");
+  accepted([](Model& m) { m.links[2].size.x() = 100.0; m.links[1].a.z() = -100.0; m.links[1].pin = m.links[1].a; });
+  refused([&](Model& m) { m.links[2].size.x() = std::nextafter(100.0, inf); }, {"size[0]", "link 3", "100.0 m"},
+          "size");
+  refused([&](Model& m) { m.links[1].b.y() = std::nextafter(-100.0, -inf); }, {"b[1]", "link 2"}, "b");
   // saveModel validates first and writes nothing for a bad model.
   TempDir dir;
   Model bad = defaultArm();

@@ -415,3 +415,44 @@ TEST(SimulateCsv, WritesColumnsAndRoundTrips) {
   // A log read back is a valid input table (its q, qd columns are ignored).
   EXPECT_NO_THROW(ad::Input::zeroOrderHold(t, 3));
 }
+
+// docs/formats.md, Limits: the run's step cap at its boundary (the message names the cap and the
+// time reached), noise levels and initial states just inside and just outside their limits.
+TEST(SimulateLimits, StepCapNoiseAndInitialState) {
+  const ad::Model model = ad::defaultArm();
+  const VectorXd x0 = (VectorXd(6) << 0, 0.5, 0.5, 0, 0, 0).finished();
+  const ad::SimulationLog probe = ad::simulate(model, x0, ad::Input::zero(), 0.5, 10.0);
+  const long needed = probe.stats.steps;
+  ad::SimulateOptions o;
+  o.max_steps = needed;
+  EXPECT_NO_THROW(ad::simulate(model, x0, ad::Input::zero(), 0.5, 10.0, o));
+  o.max_steps = needed - 1;
+  try {
+    ad::simulate(model, x0, ad::Input::zero(), 0.5, 10.0, o);
+    ADD_FAILURE() << "expected IntegrationError";
+  } catch (const armopt::core::IntegrationError& e) {
+    EXPECT_NE(std::string(e.what()).find("max_steps = " + std::to_string(needed - 1)), std::string::npos) << e.what();
+    EXPECT_GT(e.t(), 0.0);
+  }
+  EXPECT_EQ(ad::SimulateOptions{}.max_steps, 2'000'000);
+
+  auto simulateWith = [&](double sigma_q, double sigma_qd, const VectorXd& x) {
+    ad::SimulateOptions n;
+    n.sigma_q = sigma_q;
+    n.sigma_qd = sigma_qd;
+    return ad::simulate(model, x, ad::Input::zero(), 0.1, 10.0, n);
+  };
+  EXPECT_TRUE(simulateWith(10.0, 1000.0, x0).q.allFinite());
+  EXPECT_THROW(simulateWith(std::nextafter(10.0, 11.0), 0.0, x0), std::invalid_argument);
+  EXPECT_THROW(simulateWith(0.0, std::nextafter(1000.0, 2000.0), x0), std::invalid_argument);
+  EXPECT_THROW(simulateWith(1e308, 0.0, x0), std::invalid_argument);
+  VectorXd x = x0;
+  x[0] = 1e4;
+  x[3] = -1e3;
+  EXPECT_NO_THROW(simulateWith(0.0, 0.0, x));
+  x[0] = std::nextafter(1e4, 2e4);
+  EXPECT_THROW(simulateWith(0.0, 0.0, x), std::invalid_argument);
+  x[0] = 0.0;
+  x[3] = std::nextafter(-1e3, -2e3);
+  EXPECT_THROW(simulateWith(0.0, 0.0, x), std::invalid_argument);
+}

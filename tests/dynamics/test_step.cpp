@@ -5,7 +5,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
+#include <string>
 
 namespace armopt::dynamics {
 namespace {
@@ -173,6 +176,35 @@ TEST(Step, ParametersChangeTheDynamicsWithoutTouchingTheModel) {
   DifferentiableStep per_joint(model, {DerivativeMethod::Central, DynamicsPath::Reduced, true});
   EXPECT_EQ(per_joint.np(), 6);
   EXPECT_THROW(step.setParameters(Eigen::VectorXd::Zero(5)), std::invalid_argument);
+}
+
+// Non-physical parameters are refused by name (docs/formats.md, Limits) instead of giving NaN;
+// the smallest positive density and zero friction are physical.
+TEST(Step, NonPhysicalParametersAreRefused) {
+  const Model model = defaultArm();
+  DifferentiableStep step(model, {DerivativeMethod::Jet});
+  const Eigen::VectorXd nominal = step.nominalParameters();
+  auto refused = [&](int index, double value, const std::string& words) {
+    Eigen::VectorXd p = nominal;
+    p[index] = value;
+    try {
+      step.setParameters(p);
+      ADD_FAILURE() << "parameter " << index << " = " << value << " accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(step.parameters(), nominal) << "a refused set must leave the parameters as they were";
+  };
+  refused(1, -5.0, "density 2 = -5.0 is not physical");
+  refused(1, 0.0, "density 2 = 0.0");
+  refused(0, std::nan(""), "density 1 = nan");
+  refused(2, std::numeric_limits<double>::infinity(), "density 3 = inf");
+  refused(3, -0.1, "friction 1 = -0.1");
+  refused(3, std::nan(""), "friction 1 = nan");
+  Eigen::VectorXd p = nominal;
+  p[1] = std::numeric_limits<double>::denorm_min();
+  p[3] = 0.0;
+  EXPECT_NO_THROW(step.setParameters(p));
 }
 
 TEST(Step, ConstraintPathGivesTheSameDerivatives) {
