@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstdio>
+#include <stdexcept>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -187,4 +189,27 @@ TEST(DoubleIntegrator, NloptAuglagAgreesWithIpopt) {
               b.iterations, b.solve_seconds);
   ASSERT_TRUE(b.success) << b.status << " " << b.detail;
   EXPECT_NEAR(b.cost, 12.0, 1e-4);
+}
+
+// docs/formats.md, Limits: LD_SLSQP is refused above NloptOptions::max_slsqp_variables free
+// variables (its dense subproblems cannot be interrupted by maxtime) and runs at the cap.
+TEST(DoubleIntegrator, NloptSlsqpVariableCapAtItsBoundary) {
+  const oc::TrapezoidalCollocation tr(di, with_control_bound(rest_to_rest(), 5.0), 10);
+  oc::NloptOptions o;
+  EXPECT_EQ(o.max_slsqp_variables, 400);
+  EXPECT_EQ(o.max_seconds, 60.0);
+  o.max_slsqp_variables = 1;
+  int n = 0;
+  try {
+    oc::solveNlopt(tr, tr.initialGuess(), o);
+    FAIL() << "expected a refusal";
+  } catch (const std::invalid_argument& e) {
+    ASSERT_EQ(std::sscanf(e.what(), "solveNlopt: LD_SLSQP on %d free variables", &n), 1) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cap of 1"), std::string::npos) << e.what();
+  }
+  ASSERT_GT(n, 1);
+  o.max_slsqp_variables = n - 1;
+  EXPECT_THROW(oc::solveNlopt(tr, tr.initialGuess(), o), std::invalid_argument);
+  o.max_slsqp_variables = n;
+  EXPECT_TRUE(oc::solveNlopt(tr, tr.initialGuess(), o).success);
 }

@@ -131,7 +131,11 @@ oc::Result solve(const Context& c, const oc::Transcription& tr, const Eigen::Vec
     o.algorithm = s.algorithm;
     if (s.tol) o.ftol_rel = *s.tol;
     if (s.max_iter) o.max_eval = *s.max_iter;
-    return oc::solveNlopt(tr, z0, o);
+    try {
+      return oc::solveNlopt(tr, z0, o);
+    } catch (const std::invalid_argument& e) {  // e.g. SLSQP's variable cap: name the problem file
+      throw std::invalid_argument(c.problem.source + ": solver: " + e.what());
+    }
   }
   if (duals) return oc::solveIpopt(tr, z0, *duals, ipoptOptionsFor(c.problem, WarmStart::cold, options));
   return oc::solveIpopt(tr, z0, ipoptOptionsFor(c.problem, warm, options));
