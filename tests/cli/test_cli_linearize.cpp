@@ -3,7 +3,7 @@
 // with one stderr line.
 #include "cli_helpers.hpp"
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 
 #include <cmath>
 #include <string>
@@ -70,8 +70,8 @@ TEST_F(CliLinearize, InputMatrixIsTheInverseInertiaAndFrictionDampsIt) {
   const AB ab = linearize(args({"--method", "jet"}), "0.3,-0.5,0.8,0,0,0");
   const Eigen::Matrix3d Minv = ab.B.bottomRows(3);
   expectNear(Minv, Minv.transpose(), 1e-12 * Minv.cwiseAbs().maxCoeff(), "M^-1 symmetric");
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(Minv);
-  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+  // Positive definite: its Cholesky factor exists.
+  EXPECT_EQ(Eigen::LLT<Eigen::Matrix3d>(Minv).info(), Eigen::Success);
   expectNear(ab.A.bottomRightCorner(3, 3), -0.2 * Minv, 1e-12 * Minv.cwiseAbs().maxCoeff(), "dqdd/dqd at rest");
 }
 

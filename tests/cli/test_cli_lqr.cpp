@@ -10,11 +10,9 @@
 #include "armopt/dynamics/step.hpp"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
-#include <complex>
 #include <string>
 
 namespace {
@@ -53,13 +51,10 @@ Eigen::MatrixXd expmTaylor(const Eigen::MatrixXd& M) {
   return E;
 }
 
-Eigen::VectorXcd sortedEigenvalues(const Eigen::MatrixXd& M) {
-  Eigen::VectorXcd e = Eigen::EigenSolver<Eigen::MatrixXd>(M, false).eigenvalues();
-  std::sort(e.data(), e.data() + e.size(), [](const std::complex<double>& a, const std::complex<double>& b) {
-    return a.real() != b.real() ? a.real() < b.real() : a.imag() < b.imag();
-  });
-  return e;
-}
+// The eigenvalues of the independent closed loop by the library's sortedEigenvalues (Eigen's
+// EigenSolver, sorted by (re, im)): the design under test is K, not the eigenvalue routine, and
+// one EigenSolver instantiation fewer keeps this file's compile time down.
+using ac::sortedEigenvalues;
 
 double relativeDifference(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) { return (a - b).norm() / b.norm(); }
 

@@ -47,7 +47,11 @@ std::string thrownMessage(Fn&& fn) {
 }
 
 // The default arm upright: joint 2 turned +90 degrees lifts link 2 (and link 3 in line) above it.
-Eigen::VectorXd upright() { return (Eigen::VectorXd(6) << 0.0, std::numbers::pi / 2, 0.0, 0, 0, 0).finished(); }
+Eigen::VectorXd upright() {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(6);  // not a comma initializer: GCC 12 warns falsely (-Wmaybe-uninitialized) on it
+  x[1] = std::numbers::pi / 2;
+  return x;
+}
 
 Eigen::MatrixXd armQ() {
   // Angles weighted 10x the rates: a stiff hold of the pose, moderate damping.

@@ -46,8 +46,10 @@ namespace seed {
 
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
-using Mat18 = Eigen::Matrix<double, 18, 18>;
-using Vec18 = Eigen::Matrix<double, 18, 1>;
+// The 18 x 18 system in dynamic-size storage: the same equations, and no fully unrolled
+// fixed-size LU to compile (that instantiation cost this test file ~10 s of build).
+using Mat18 = Eigen::MatrixXd;
+using Vec18 = Eigen::VectorXd;
 
 // Each flag switches one correction on; SeedFixes{} is the verbatim listing, allFixed() the
 // corrected one.
@@ -134,8 +136,8 @@ inline Mat3 wedge(const Vec3& a) {
 // The F and h that GetRates builds, unknowns ordered as the listing's gamma:
 // [thetadd_1, f_01 (3), r_01 (2), thetadd_2, f_12 (3), r_12 (2), thetadd_3, f_23 (3), r_23 (2)].
 struct System {
-  Mat18 F;
-  Vec18 h;
+  Mat18 F = Mat18::Zero(18, 18);
+  Vec18 h = Vec18::Zero(18);
 };
 
 inline System assemble(const Vec3& theta, const Vec3& thetadot, const Vec3& u, const Robot& robot,

@@ -1,5 +1,5 @@
 // The second-order RNEA (rnea_second_order.hpp) against an independent route: central differences
-// of exact first derivatives, the first-order Jets of ceres::Jet<double, 3n> through the RNEA of
+// of exact first derivatives, the first-order Jets of ceres::Jet<double, 12> through the RNEA of
 // rnea.hpp and jointReactions. The difference step h = eps^(1/3) max(1, |y|) (core::differenceStep)
 // leaves a truncation error ~ h^2 |g'''| / 6 and a round-off ~ eps |g'| / h, both ~1e-10 of the
 // derivatives' scale; the bound 1e-7 of the entries' scale leaves three orders of margin for the
@@ -26,40 +26,43 @@ using armopt::test::randomModel;
 
 constexpr double kRelativeTolerance = 1e-7;
 
-template <int N>
-using Jet = ceres::Jet<double, N>;
+// One Jet type for every chain (3n <= 12 lanes used, the rest stay zero): the RNEA and the joint
+// reactions are instantiated once instead of once per chain length.
+constexpr int kLanes = 12;
+using JetL = ceres::Jet<double, kLanes>;
 
 // The first derivatives in y = (q, qd, qdd) of mu' tau_ID and of every weighted squared load, by
 // one Jet pass: gradient of mu' tau (N) and rows' gradients (rows x N).
 template <int n>
 struct FirstOrder {
   static constexpr int N = 3 * n;
+  static_assert(N <= kLanes);
   const ad::Model& m;
-  ad::DataTpl<Jet<N>> jet;
+  ad::DataTpl<JetL> jet;
   FirstOrder(const ad::Model& model, const Eigen::VectorXd& rho) : m(model), jet(model) {
-    Eigen::Matrix<Jet<N>, Eigen::Dynamic, 1> r(n), k(1);
-    for (int i = 0; i < n; ++i) r[i] = Jet<N>(rho[i]);
-    k[0] = Jet<N>(0.3);
+    Eigen::Matrix<JetL, Eigen::Dynamic, 1> r(n), k(1);
+    for (int i = 0; i < n; ++i) r[i] = JetL(rho[i]);
+    k[0] = JetL(0.3);
     ad::setParameters(m, jet, r, k);
   }
   void evaluate(const Eigen::VectorXd& y, const Eigen::VectorXd& mu, const std::vector<ad::SquaredLoad>& rows,
                 Eigen::VectorXd& grad_tau, Eigen::MatrixXd& grad_rows) {
-    Eigen::Matrix<Jet<N>, Eigen::Dynamic, 1> q(n), qd(n), a(n);
+    Eigen::Matrix<JetL, Eigen::Dynamic, 1> q(n), qd(n), a(n);
     for (int i = 0; i < n; ++i) {
-      q[i] = Jet<N>(y[i], i);
-      qd[i] = Jet<N>(y[n + i], n + i);
-      a[i] = Jet<N>(y[2 * n + i], 2 * n + i);
+      q[i] = JetL(y[i], i);
+      qd[i] = JetL(y[n + i], n + i);
+      a[i] = JetL(y[2 * n + i], 2 * n + i);
     }
     ad::inverseDynamics(m, jet, q, qd, a);
-    Jet<N> g(0.0);
+    JetL g(0.0);
     for (int i = 0; i < n; ++i) g += mu[i] * jet.tau[i];
-    grad_tau = g.v;
+    grad_tau = g.v.head(N);
     ad::jointReactions(m, jet);
     grad_rows.resize(static_cast<Eigen::Index>(rows.size()), N);
     for (std::size_t r = 0; r < rows.size(); ++r) {
       const auto j = static_cast<std::size_t>(rows[r].joint);
-      const Jet<N> v = rows[r].weight * (rows[r].torque ? jet.r[j].squaredNorm() : jet.f[j].squaredNorm());
-      grad_rows.row(static_cast<Eigen::Index>(r)) = v.v.transpose();
+      const JetL v = rows[r].weight * (rows[r].torque ? jet.r[j].squaredNorm() : jet.f[j].squaredNorm());
+      grad_rows.row(static_cast<Eigen::Index>(r)) = v.v.head(N).transpose();
     }
   }
 };
