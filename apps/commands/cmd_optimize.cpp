@@ -123,11 +123,12 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
       "iterations, local error and time.\n"
       "Warm start: initial_guess {\"file\": \"traj.csv\"} or --guess traj.csv; with traj.duals.json beside it "
       "and the same method and mesh, primal-dual (stays at that optimum in a few iterations), else primal only.\n"
-      "local error: the largest over intervals of the max-norm gap between a knot and the true dynamics "
-      "integrated (Dopri5, rtol 1e-10) from the previous knot under the scheme's control interpolant. A warning "
-      "goes to stderr when it exceeds transcription.tolerance, or 1e-3 when the problem gives none; with "
-      "transcription.tolerance the mesh is refined (intervals over it split in 2 or 3, warm-started) until it "
-      "holds.\n"
+      "local error: the largest over intervals of the max-norm gap (rad, rad/s) between the collocation states "
+      "(the next knot and, for Hermite-Simpson, the midpoint) and the true dynamics integrated (Dopri5, rtol "
+      "1e-10) from the interval's first knot under the scheme's control interpolant clamped to the bounds. A "
+      "warning goes to stderr when it exceeds transcription.tolerance, or 1e-3 when the problem gives none; with "
+      "transcription.tolerance the mesh is refined (intervals over it split into the least number of parts that "
+      "lands them at half the tolerance, warm-started) until it holds or refinement stagnates.\n"
       "Exit codes: 0 solved; 3 the solver failed (infeasible, limits): the last iterate and the summary "
       "(success: false) are still written for inspection; 1 bad input (nothing written).");
   auto args = std::make_shared<OptimizeArgs>();

@@ -430,8 +430,9 @@ void writeAnimationScripts(const fs::path& dir, const PoseTimes& times, const Pl
     const int hold = static_cast<int>(std::lround(std::max(0.0, o.hold_end) / dt));
     for (int k = 0; k < frames + hold; ++k) {
       const int f = std::min(k, frames - 1);  // a multiplot is one frame of the animation
-      gp << "set multiplot\n"
-         << drawPose("f" + std::to_string(f) + ".dat", "skel.dat", f, frame_t[f], "decor.gp", 1.2) << "unset multiplot\n";
+      std::string data = "f";  // appended, not "f" + ...: GCC 12 warns falsely (-Wrestrict) on that
+      data += std::to_string(f) + ".dat";
+      gp << "set multiplot\n" << drawPose(data, "skel.dat", f, frame_t[f], "decor.gp", 1.2) << "unset multiplot\n";
     }
     writeText(dir / "arm.gp", gp.str());
   }
