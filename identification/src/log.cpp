@@ -14,6 +14,10 @@ std::string name(const char* prefix, int index) {
 
 }  // namespace
 
+namespace {
+constexpr double kMaxLogSpan = 1e5;  // s
+}  // namespace
+
 Log logFromTable(const core::Table& table, int joints) {
   if (joints < 1) throw std::invalid_argument("log: the arm needs at least one joint");
   const std::string& src = table.source;
@@ -55,6 +59,15 @@ Log logFromTable(const core::Table& table, int joints) {
     if (!finite)
       throw std::invalid_argument(src + ":" + std::to_string(log.lineOf(r)) + ": a value is not finite");
   }
+  // docs/formats.md, Limits: the fit integrates the whole span in substeps of at most 2 ms, so a
+  // span beyond 1e5 s (28 hours; a lab's 1 kHz log of an hour is 3.6e3 s) is a unit mistake or
+  // garbage: times of 1e300 s crashed Ceres' covariance, steps of 1e10 s would never end.
+  const int last = table.rows() - 1;
+  if (const double span = log.t[last] - log.t[0]; !(span <= kMaxLogSpan))
+    throw std::invalid_argument(src + ":" + std::to_string(log.lineOf(last)) + ": the log spans " +
+                                core::formatNumber(span) + " s (t from " + core::formatNumber(log.t[0]) + " to " +
+                                core::formatNumber(log.t[last]) +
+                                "), more than the 1e5 s an identification integrates; check the time unit");
   return log;
 }
 

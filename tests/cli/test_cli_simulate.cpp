@@ -4,8 +4,14 @@
 // every kind of bad input refused with one stderr line and no output file.
 #include "cli_helpers.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <map>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace {
 
@@ -291,6 +297,195 @@ TEST_F(CliSimulate, HelpMentionsEveryOption) {
   for (const char* o : {"--model", "--x0", "--inputs", "--duration", "--rate", "--rtol", "--noise-q", "--noise-qd",
                         "--seed", "--out", "--json"})
     EXPECT_NE(r.out.find(o), std::string::npos) << "armopt simulate --help does not mention " << o << ":\n" << r.out;
+}
+
+}  // namespace
+
+// ---- issue 10's reproducers, as one table ----
+// Each case: the files it needs (written into the work directory first; a name ending in '/' is a
+// directory), the arguments, whether it must succeed or be refused, the words of the one stderr
+// line, and a time limit. For every case the inputs are unchanged afterwards; a refusal writes
+// nothing and exits non-zero without a signal in under a second.
+
+namespace {
+
+using nlohmann::json;
+
+struct Reproducer {
+  std::string name;
+  std::vector<std::pair<std::string, std::string>> files;
+  std::vector<std::string> arguments;
+  bool refused = true;
+  std::vector<std::string> words;  // in the stderr line of a refusal
+  double max_seconds = 1.0;        // refusals; a run that must succeed gets more
+};
+
+json exampleModel() { return json::parse(readFile(defaultModel())); }
+
+// arm3.json with the value at `pointer` ("/gravity", "/links/1/size/0") replaced.
+std::string modelWith(const std::string& pointer, double value) {
+  json j = exampleModel();
+  j[json::json_pointer(pointer)] = value;
+  return j.dump();
+}
+
+// MT-1 (examples/problems/min_torque.json) with its model by absolute path and `edit` applied.
+template <class Edit>
+std::string mt1With(Edit edit) {
+  json j = json::parse(readFile(sourcePath("examples/problems/min_torque.json")));
+  j["model"] = defaultModel();
+  edit(j);
+  return j.dump();
+}
+
+const char* kStates = "q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n0.1,0.2,0.3,0,0,0,0,0,0\n0,-1,0.5,1,0,0,1,2,3\n";
+
+std::string justAbove(double v) { return json(std::nextafter(v, INFINITY)).dump(); }
+
+std::vector<Reproducer> reproducers() {
+  const std::string grid_d = "0.2", grid_r = "10";
+  auto sim = [&](const std::string& model, const std::string& x0, std::vector<std::string> extra = {}) {
+    std::vector<std::string> a{"simulate", "--model", model, "--x0", x0, "--duration", grid_d, "--rate", grid_r,
+                               "--out", "L.csv"};
+    a.insert(a.end(), extra.begin(), extra.end());
+    return a;
+  };
+  const std::string rest = "0,0.5,0.5,0,0,0";
+  std::vector<Reproducer> t;
+  auto model = [&](const std::string& name, const std::string& pointer, double value, bool refused,
+                   std::vector<std::string> words) {
+    t.push_back({name, {{"M.json", modelWith(pointer, value)}}, sim("M.json", rest), refused, std::move(words), 1.0});
+    if (!refused) t.back().max_seconds = 30.0;
+  };
+  // Model magnitudes (docs/formats.md, Limits): the hangs of the issue, then each limit's boundary.
+  model("gravity 1e30", "/gravity", 1e30, true, {"M.json: gravity", "1000.0 m/s^2", "1e+30"});
+  model("gravity 2^64", "/gravity", 18446744073709551616.0, true, {"M.json: gravity", "1000.0", "1.8446744073709552e+19"});
+  model("friction 1e7", "/friction", 1e7, true, {"M.json: friction", "10000.0 N m s/rad", "10000000.0"});
+  model("gravity -1e3 accepted", "/gravity", -1e3, false, {});
+  model("gravity just above 1e3", "/gravity", std::nextafter(1e3, INFINITY), true, {"gravity", justAbove(1e3)});
+  model("friction 1e4 accepted", "/friction", 1e4, false, {});
+  model("friction just above 1e4", "/friction", std::nextafter(1e4, INFINITY), true, {"friction", justAbove(1e4)});
+  model("density 1e5 accepted", "/links/1/density", 1e5, false, {});
+  model("density just above 1e5", "/links/1/density", std::nextafter(1e5, INFINITY), true,
+        {"links[1].density (link 2)", "100000.0 kg/m^3"});
+  model("size 100 m accepted", "/links/2/size/1", 100.0, false, {});
+  model("size just above 100 m", "/links/2/size/1", std::nextafter(100.0, INFINITY), true,
+        {"links[2].size[1] (link 3)", "100.0 m"});
+  model("a -100 m accepted", "/links/1/a/0", -100.0, false, {});
+  model("a just below -100 m", "/links/1/a/0", std::nextafter(-100.0, -INFINITY), true, {"links[1].a[0]", "100.0 m"});
+
+  // Initial states and noise levels.
+  const std::string m = defaultModel();
+  t.push_back({"x0 1e308", {}, sim(m, "1e308,0,0,0,0,0"), true, {"--x0", "q1 = 1e+308", "1e4 rad"}});
+  t.push_back({"x0 q 1e4 accepted", {}, sim(m, "10000,0.5,0.5,0,0,0"), false, {}, 30.0});
+  t.push_back({"x0 q just above 1e4", {}, sim(m, "10000.000000000002,0,0,0,0,0"), true, {"--x0", "q1", "1e4 rad"}});
+  t.push_back({"x0 qd 1e3 accepted", {}, sim(m, "0,0.5,0.5,1000,0,0"), false, {}, 30.0});
+  t.push_back({"x0 qd just above 1e3", {}, sim(m, "0,0,0,0,-1000.0000000000001,0"), true, {"--x0", "qd2", "1e3 rad/s"}});
+  t.push_back({"noise-q 1e308", {}, sim(m, rest, {"--noise-q", "1e308"}), true, {"--noise-q", "10 rad", "1e+308"}});
+  t.push_back({"noise-q 10 accepted", {}, sim(m, rest, {"--noise-q", "10"}), false, {}, 30.0});
+  t.push_back({"noise-q just above 10", {}, sim(m, rest, {"--noise-q", "10.000000000000002"}), true, {"--noise-q", "10 rad"}});
+  t.push_back({"noise-qd 1e3 accepted", {}, sim(m, rest, {"--noise-qd", "1000"}), false, {}, 30.0});
+  t.push_back({"noise-qd just above 1e3", {}, sim(m, rest, {"--noise-qd", "1000.0000000000001"}), true,
+               {"--noise-qd", "1000 rad/s"}});
+
+  // Problem files: intervals, the NLopt SLSQP cap, states.
+  const std::vector<std::string> opt{"optimize", "--problem", "P.json", "--out", "T.csv"};
+  t.push_back({"intervals 100000", {{"P.json", mt1With([](json& j) { j["transcription"]["intervals"] = 100000; })}},
+               opt, true, {"P.json: transcription.intervals", "1 to 4000", "100000"}});
+  t.push_back({"intervals 4001", {{"P.json", mt1With([](json& j) { j["transcription"]["intervals"] = 4001; })}},
+               opt, true, {"transcription.intervals", "4000"}});
+  t.push_back({"MT-1 with nlopt", {{"P.json", mt1With([](json& j) { j["solver"] = {{"name", "nlopt"}}; })}}, opt,
+               true, {"P.json: solver", "LD_SLSQP", "897 free variables", "400"}});
+  t.push_back({"initial_state 1e308", {{"P.json", mt1With([](json& j) { j["initial_state"][0] = 1e308; })}}, opt,
+               true, {"P.json: initial_state", "q1 = 1e+308"}});
+  t.push_back({"final_state qd beyond 1e3", {{"P.json", mt1With([](json& j) { j["final_state"][4] = -2e3; })}}, opt,
+               true, {"P.json: final_state", "qd2 = -2000.0"}});
+
+  // The issue's other reproducers, already fixed: they must stay fixed.
+  std::string huge_times = "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n";
+  for (int k = 0; k < 6; ++k) huge_times += json(k * 1e300).dump() + ",0,0,0,0,0,0,0,0,0\n";
+  t.push_back({"identify, times 0, 1e300, 2e300 ...", {{"L.csv", huge_times}},
+               {"identify", "--model", m, "--log", "L.csv", "--out", "F.json"}, true,
+               {"L.csv:7", "spans", "1e5 s"}});
+  std::string huge_steps = "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n";
+  for (int k = 0; k < 6; ++k) huge_steps += json(k * 1e10).dump() + ",0,0,0,0,0,0,0,0,0\n";
+  t.push_back({"identify, steps of 1e10 s", {{"L.csv", huge_steps}},
+               {"identify", "--model", m, "--log", "L.csv", "--out", "F.json"}, true, {"L.csv:7", "1e5 s"}});
+  t.push_back({"simulate --out = --model", {{"M.json", exampleModel().dump()}}, [&] {
+                 auto a = sim("M.json", rest);
+                 a.back() = "./M.json";  // the same file by another name
+                 return a;
+               }(), true, {"--out", "--model", "overwritten"}});
+  t.push_back({"dynamics --out = --states", {{"S.csv", kStates}},
+               {"dynamics", "--model", m, "--states", "S.csv", "--out", "S.csv"}, true, {"--out S.csv", "--states"}});
+  t.push_back({"identify --out = --log", {{"S.csv", kStates}},
+               {"identify", "--model", m, "--log", "S.csv", "--out", "S.csv"}, true, {"--out S.csv", "--log"}});
+  t.push_back({"optimize --out = --problem", {{"P.json", mt1With([](json&) {})}},
+               {"optimize", "--problem", "P.json", "--out", "P.json"}, true, {"--out", "--problem"}});
+  t.push_back({"optimize --summary = --out", {{"P.json", mt1With([](json&) {})}},
+               {"optimize", "--problem", "P.json", "--out", "T.csv", "--summary", "T.csv"}, true, {"--summary", "--out"}});
+  t.push_back({"a UTF-8 BOM is read", {{"S.csv", std::string("\xEF\xBB\xBF") + kStates}},
+               {"dynamics", "--model", m, "--states", "S.csv", "--out", "D.csv"}, false, {}, 30.0});
+  std::string cr_only = kStates;
+  std::replace(cr_only.begin(), cr_only.end(), '\n', '\r');
+  t.push_back({"CR-only line endings are read", {{"S.csv", cr_only}},
+               {"dynamics", "--model", m, "--states", "S.csv", "--out", "D.csv"}, false, {}, 30.0});
+  t.push_back({"a NUL byte", {{"S.csv", std::string("q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n0,0\0", 34) + "0,0,0,0,0,0,0\n"}},
+               {"dynamics", "--model", m, "--states", "S.csv", "--out", "D.csv"}, true, {"S.csv:2", "NUL"}});
+  t.push_back({"a directory as the model", {{"dir/", ""}}, sim("dir", rest), true, {"dir", "is a directory"}});
+  t.push_back({"a 2-million-digit cell", {{"S.csv", "q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n" + std::string(2'000'000, '1') +
+                                                       ",0,0,0,0,0,0,0,0\n"}},
+               {"dynamics", "--model", m, "--states", "S.csv", "--out", "D.csv"}, true,
+               {"S.csv:2", "q1", "2000000 characters"}});
+  std::string duplicate = readFile(m);
+  duplicate.replace(duplicate.find("\"density\": 2700.0"), 17, "\"density\": -5, \"density\": 2700.0");
+  t.push_back({"a duplicate key", {{"M.json", duplicate}}, sim("M.json", rest), true,
+               {"M.json: links[0].density (link 1)", "duplicate key"}});
+  return t;
+}
+
+class CliReproducers : public CliTest {
+ protected:
+  std::map<std::string, std::string> contents() const {
+    std::map<std::string, std::string> c;
+    for (const auto& e : fs::directory_iterator(work()))
+      c[e.path().filename().string()] = e.is_directory() ? "(directory)" : readFile(e.path());
+    return c;
+  }
+};
+
+TEST_F(CliReproducers, EveryCaseOfIssue10) {
+  for (const Reproducer& c : reproducers()) {
+    SCOPED_TRACE(c.name);
+    std::vector<fs::path> old;  // the previous case's files (collected first: no removal while iterating)
+    for (const auto& entry : fs::directory_iterator(work())) old.push_back(entry.path());
+    for (const auto& p : old) fs::remove_all(p);
+    for (const auto& [name, text] : c.files) {
+      if (name.back() == '/') fs::create_directory(path(name));
+      else writeFile(path(name), text);
+    }
+    const auto before = contents();
+    std::string command;
+    for (const auto& a : c.arguments) command += (command.empty() ? "" : " ") + shellQuote(a);
+    const auto start = std::chrono::steady_clock::now();
+    const RunResult r = run(command);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("  %-40s exit %3d  %.3f s\n", c.name.c_str(), r.code, seconds);
+    EXPECT_LT(seconds, c.max_seconds) << r.command;
+    EXPECT_LT(r.code, 128) << "killed by a signal: " << r.command;
+    if (!c.refused) {
+      expectSuccess(r);
+      const auto after = contents();
+      for (const auto& [name, text] : before) EXPECT_EQ(after.at(name), text) << name << " changed";
+      EXPECT_EQ(after.size(), before.size() + 1) << "one output expected";
+      continue;
+    }
+    EXPECT_NE(r.code, 0) << r.command;
+    EXPECT_EQ(lines(r.err).size(), 1u) << r.command << "\nstderr: " << r.err.substr(0, 500);
+    EXPECT_LT(r.err.size(), 400u) << "a message, not an echo of the input";
+    for (const auto& w : c.words) EXPECT_NE(r.err.find(w), std::string::npos) << "missing '" << w << "' in: " << r.err;
+    EXPECT_EQ(contents(), before) << r.command << ": a file was written or an input changed";
+  }
 }
 
 }  // namespace

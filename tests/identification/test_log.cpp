@@ -77,6 +77,15 @@ TEST(Log, RefusesBadTablesWithTheLine) {
   expectRefused([] { parse("t,q1,q2,u1,u2\n0,0,0,0,0\n0.2,0,0,0,0\n0.1,0,0,0,0\n"); }, {"log.csv:4"});
 }
 
+// docs/formats.md, Limits: a log spans at most 1e5 s (issue 10: times 0, 1e300, 2e300, ...
+// crashed Ceres' covariance; steps of 1e10 s never ended).
+TEST(Log, SpanLimitAtItsBoundary) {
+  EXPECT_NO_THROW(parse("t,q1,q2,u1,u2\n-50000,0,0,0,0\n50000,0,0,0,0\n"));
+  expectRefused([] { parse("t,q1,q2,u1,u2\n0,0,0,0,0\n100000.00000000001,0,0,0,0\n"); },
+                {"log.csv:3", "spans 100000.00000000001 s", "1e5 s"});
+  expectRefused([] { parse("t,q1,q2,u1,u2\n0,0,0,0,0\n1e300,0,0,0,0\n2e300,0,0,0,0\n"); }, {"log.csv:4", "1e5 s"});
+}
+
 TEST(Log, RefusesMissingAndForeignColumns) {
   expectRefused([] { parse("q1,q2,u1,u2\n0,0,0,0\n1,0,0,0\n"); }, {"missing column 't'"});
   expectRefused([] { parse("t,q1,u1,u2\n0,0,0,0\n1,0,0,0\n"); }, {"missing column 'q2'"});

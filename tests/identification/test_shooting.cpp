@@ -5,6 +5,8 @@
 
 #include "armopt/identification/estimator.hpp"
 #include "armopt/identification/shooting.hpp"
+// The estimator's private residual block: what Ceres calls.
+#include "../../identification/src/shooting_cost.hpp"
 
 #include <gtest/gtest.h>
 
@@ -126,4 +128,62 @@ TEST(Shooting, SensitivitiesMatchFiniteDifferences) {
     sim.simulate(log, first, last, x0, Xa);
     EXPECT_LT((Xa - X).cwiseAbs().maxCoeff(), 1e-10) << fit;
   }
+}
+
+// docs/formats.md, Limits: a parameter step into a negative density is refused by name outside a
+// solver, and inside Ceres' callback (the residual block of every fit) it makes the evaluation
+// return false, with no exception crossing Ceres, so that Ceres shrinks its step.
+TEST(Shooting, ANegativeDensityStepIsRefusedWithoutAnExceptionThroughCeres) {
+  LogSpec spec;
+  spec.duration = 1.0;
+  const ai::Log log = armopt::test::makeLog(spec);
+  const ad::Model nominal = armopt::test::nominalArm();
+  const ai::ParameterMap map(nominal, ai::FitSpec::all(3));
+  Eigen::VectorXd theta = map.nominalTheta();
+  theta[1] = -0.5;  // density 2 at minus half its nominal value
+  try {
+    ai::predict(map, log, theta, armopt::test::startState());
+    ADD_FAILURE() << "a negative density was simulated";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("density 2"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("not physical"), std::string::npos) << e.what();
+  }
+
+  const int last = static_cast<int>(log.t.size()) - 1;
+  ai::detail::ShootingCost cost(map, log, 0, last, false, ai::detail::Weights{}, ai::kDefaultMaxSubstep);
+  Eigen::VectorXd s = armopt::test::startState();
+  std::vector<const double*> blocks;
+  for (int j = 0; j < map.nf(); ++j) blocks.push_back(&theta[j]);
+  blocks.push_back(s.data());
+  std::vector<double> residuals(static_cast<std::size_t>(cost.num_residuals()));
+  std::vector<std::vector<double>> jac;
+  std::vector<double*> jacobians;
+  for (const int size : cost.parameter_block_sizes()) {
+    jac.emplace_back(residuals.size() * static_cast<std::size_t>(size));
+    jacobians.push_back(jac.back().data());
+  }
+  bool ok = true;
+  EXPECT_NO_THROW(ok = cost.Evaluate(blocks.data(), residuals.data(), nullptr));
+  EXPECT_FALSE(ok);
+  ok = true;
+  EXPECT_NO_THROW(ok = cost.Evaluate(blocks.data(), residuals.data(), jacobians.data()));
+  EXPECT_FALSE(ok);
+
+  // A whole Ceres solve started there: the refused evaluations do not end the fit in an
+  // exception; from the physical start the same block evaluates.
+  theta = map.nominalTheta();
+  EXPECT_TRUE(cost.Evaluate(blocks.data(), residuals.data(), jacobians.data()));
+  theta[1] = -0.5;
+  ceres::Problem problem;
+  std::vector<double*> mutable_blocks;
+  for (int j = 0; j < map.nf(); ++j) mutable_blocks.push_back(&theta[j]);
+  mutable_blocks.push_back(s.data());
+  problem.AddResidualBlock(new ai::detail::ShootingCost(map, log, 0, last, false, ai::detail::Weights{},
+                                                         ai::kDefaultMaxSubstep),
+                           nullptr, mutable_blocks);
+  ceres::Solver::Options o;
+  o.max_num_iterations = 5;
+  ceres::Solver::Summary summary;
+  EXPECT_NO_THROW(ceres::Solve(o, &problem, &summary));
+  EXPECT_EQ(summary.termination_type, ceres::FAILURE) << summary.message;  // no step from a refused start
 }
