@@ -71,9 +71,9 @@ TEST(MpcSu1, DISABLED_Variants) {
   const auto ref = test::su1Reference();
   for (int variant = 0; variant < 6; ++variant) {
     MpcOptions o = budgetMode();
-    const char* names[] = {"gauss-newton", "exact hessian", "fresh solver", "feedback", "mumps amd", "2 intervals per period"};
+    const char* names[] = {"defaults", "exact hessian", "fresh solver", "no feedback", "mumps amd", "2 intervals per period"};
     o.keep_solver = variant != 2;
-    o.feedback = variant == 3;
+    o.feedback = variant != 3;
     if (variant == 1) o.hessian = oc::HessianMode::Exact;
     if (variant == 4) o.ipopt_options = {{"mumps_pivot_order", "0"}};
     if (variant == 5) o.intervals_per_period = 2;
@@ -93,14 +93,19 @@ TEST(MpcSu1, DISABLED_CornersWallClock) {
   o.sigma_qd = 1e-2;
   o.delay = 1;
   o.seed = 1;
-  for (const test::Corner& corner : test::kCorners) {
-    auto c = makeMpcController(ref);
-    const ClosedLoopResult r = simulateClosedLoop(test::plant(corner.density, corner.friction), *ref, *c, o);
-    char what[80];
-    std::snprintf(what, sizeof what, "rho x(%.2f %.2f %.2f) k x%.1f", corner.density[0], corner.density[1],
-                  corner.density[2], corner.friction);
-    print(what, r, c->stats());
-    breakdown(*c);
+  for (int variant = 0; variant < 2; ++variant) {
+    MpcOptions m;  // the defaults, then without the feedback
+    m.feedback = variant == 0;
+    std::printf("%s budget, feedback %s\n", mpcBudgetName(m.budget).c_str(), m.feedback ? "on" : "off");
+    for (const test::Corner& corner : test::kCorners) {
+      auto c = makeMpcController(ref, m);
+      const ClosedLoopResult r = simulateClosedLoop(test::plant(corner.density, corner.friction), *ref, *c, o);
+      char what[80];
+      std::snprintf(what, sizeof what, "rho x(%.2f %.2f %.2f) k x%.1f", corner.density[0], corner.density[1],
+                    corner.density[2], corner.friction);
+      print(what, r, c->stats());
+      breakdown(*c);
+    }
   }
 }
 

@@ -27,8 +27,12 @@
 //
 // Between re-solves the controller runs at the reference's rate (100 Hz) and applies the plan:
 // the mean of the solved control interpolant over each controller period (reference.hpp explains
-// the mean), optionally plus u -= K_k (x - x_plan(t_k)) with the reference's TVLQR gains
-// (`feedback`). Past the plan's horizon (every re-solve since failed) it falls back to TVLQR.
+// the mean) plus u -= K_k (x - x_plan(t_k)), the reference's TVLQR gains about the plan's own
+// state (`feedback`, on by default): the plan alone is open loop for a whole period (50 ms) and,
+// in the wall-clock budget, for its solve's latency too; the plan stays close to the reference,
+// so the reference's gains are the plan's to first order (measured on the corners of the plant
+// box, README "MPC": max tracking error 0.46-0.66 rad without, 0.09-0.35 with). Past the plan's
+// horizon (every re-solve since failed) it falls back to TVLQR.
 //
 // Budgets. "The plant keeps running while the controller thinks": a re-solve that needs more
 // than max_iterations Ipopt iterations, or (WallClock) more wall time than P, overruns: the
@@ -89,8 +93,8 @@ struct MpcOptions {
   // multipliers it leaves out are small: fewer milliseconds per iteration for about as many
   // iterations as Exact (measured: README, "MPC").
   optimal_control::HessianMode hessian = optimal_control::HessianMode::GaussNewton;
-  // Adds the reference's TVLQR gains about the plan between re-solves; off: the plan alone.
-  bool feedback = false;
+  // Adds the reference's TVLQR gains about the plan between re-solves (above); off: the plan alone.
+  bool feedback = true;
   // Keeps one Ipopt application for every re-solve (optimal_control::IpoptSession: Ipopt's
   // algorithm objects and MUMPS's analysis kept); off: a fresh solveIpopt per re-solve.
   bool keep_solver = true;
