@@ -219,3 +219,62 @@ void BM_MonteCarlo100SU1(benchmark::State& state) {
 BENCHMARK(BM_MonteCarlo100SU1)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
+
+// ---- One MPC re-solve along SU-1 (mpc.hpp with its defaults: 20 Hz, a 1 s horizon on 20
+// Hermite-Simpson intervals, Gauss-Newton Hessian, primal-dual warm start from the shifted
+// previous re-solve, one kept Ipopt application) ----
+//   build/release/bench/armopt_bench --benchmark_filter=MpcTick --benchmark_repetitions=3
+// Each benchmark iteration is the next re-solve tick of a run along the reference, measured
+// 1e-3 rad off it in every angle; after the hold the run starts again (untimed). The counters are
+// Ipopt's iterations per re-solve and the re-solves' wall and CPU time quantiles (ms) against
+// the 50 ms period.
+#include "armopt/control/mpc.hpp"
+
+#include <cmath>
+#include <vector>
+
+namespace {
+
+void BM_MpcTickSU1(benchmark::State& state) {
+  const auto ref = su1Reference();
+  auto c = makeMpcController(ref);
+  c->reset();
+  Eigen::VectorXd x(ref->nx()), u(ref->nu());
+  const int every = static_cast<int>(std::lround(ref->rate() / c->options().rate));
+  const int last = ref->ticks() + static_cast<int>(std::lround(ref->rate()));  // + 1 s of hold
+  std::vector<MpcTick> ticks;
+  int k = 0;
+  for (auto _ : state) {
+    x = k <= ref->ticks() ? Eigen::VectorXd(ref->states().col(k)) : ref->finalState();
+    x.head(ref->nu()).array() += 1e-3;
+    c->control(ref->tickTime(k), x, u);
+    benchmark::DoNotOptimize(u.data());
+    k += every;
+    if (k > last) {
+      state.PauseTiming();
+      ticks.insert(ticks.end(), c->ticks().begin(), c->ticks().end());
+      c->reset();
+      k = 0;
+      state.ResumeTiming();
+    }
+  }
+  ticks.insert(ticks.end(), c->ticks().begin(), c->ticks().end());
+  std::vector<double> wall, cpu, iterations;
+  int overruns = 0;
+  for (const MpcTick& t : ticks) {
+    wall.push_back(1e3 * t.seconds);
+    cpu.push_back(1e3 * t.cpu_seconds);
+    iterations.push_back(t.iterations);
+    overruns += t.overrun;
+  }
+  state.counters["iterations"] = quantile(iterations, 0.5);
+  state.counters["iterations_p95"] = quantile(iterations, 0.95);
+  state.counters["ms_median"] = quantile(wall, 0.5);
+  state.counters["ms_p95"] = quantile(wall, 0.95);
+  state.counters["ms_max"] = quantile(wall, 1.0);
+  state.counters["cpu_ms_p95"] = quantile(cpu, 0.95);
+  state.counters["overruns"] = overruns;
+}
+BENCHMARK(BM_MpcTickSU1)->Unit(benchmark::kMillisecond);
+
+}  // namespace
