@@ -214,6 +214,10 @@ TEST(ProblemFile, EveryBadKeyIsRefusedNamingIt) {
       {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 0; }},
       {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 2.5; }},
       {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 1000000; }},
+      {"transcription.intervals", [](json& j) { j["transcription"]["intervals"] = 4001; }},  // docs: 1 .. 4000
+      {"initial_state", [](json& j) { j["initial_state"][0] = 1e308; }},                      // |q| <= 1e4 rad
+      {"initial_state", [](json& j) { j["initial_state"][3] = std::nextafter(1e3, 2e3); }},   // |qd| <= 1e3 rad/s
+      {"final_state", [](json& j) { j["final_state"][1] = std::nextafter(-1e4, -2e4); }},
       {"transcription.tolerance", [](json& j) { j["transcription"]["tolerance"] = 0.0; }},
       {"transcription.order", [](json& j) { j["transcription"]["order"] = 4; }},
       {"solver.name", [](json& j) { j["solver"]["name"] = "snopt"; }},
@@ -230,6 +234,14 @@ TEST(ProblemFile, EveryBadKeyIsRefusedNamingIt) {
       {"initial_guess.file", [](json& j) { j["initial_guess"] = {{"file", 3}}; }},
   };
   EXPECT_NO_THROW(parse(valid()));
+  // The limits themselves are accepted (docs/formats.md, Limits).
+  json at_limits = valid();
+  at_limits.erase("bounds");  // qd = 1e3 is far outside the example's bounds
+  at_limits["transcription"]["intervals"] = 4000;
+  at_limits["initial_state"][0] = -1e4;
+  at_limits["initial_state"][3] = 1e3;
+  at_limits["final_state"][1] = 1e4;
+  EXPECT_NO_THROW(parse(at_limits));
   for (const BadCase& c : cases) {
     json j = valid();
     c.edit(j);
