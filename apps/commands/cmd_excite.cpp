@@ -76,11 +76,7 @@ std::string pct(double std, double value) {
   return buf;
 }
 
-std::string shortNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.6g", v);
-  return buf;
-}
+using armopt::core::shortNumber;
 
 std::string padTo(std::string s, std::size_t w, bool right = true) {
   if (s.size() < w) s = right ? std::string(w - s.size(), ' ') + s : s + std::string(w - s.size(), ' ');

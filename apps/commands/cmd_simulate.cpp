@@ -44,12 +44,7 @@ struct SimulateCliOptions {
 // governs every component above 0.01 rad or rad/s).
 constexpr double kAtolPerRtol = 1e-2;
 
-// A number for people to read ("%.*g"); files and --json carry every digit.
-std::string shortNumber(double value, int digits = 6) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, value);
-  return buf;
-}
+using armopt::core::shortNumber;
 
 std::string vectorText(const Eigen::VectorXd& v) {
   std::ostringstream s;

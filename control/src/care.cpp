@@ -101,7 +101,7 @@ void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen
       throw std::invalid_argument(
           who + ": (A, B) is not stabilizable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
           unstableWord(domain) + " and uncontrollable (PBH test: the smallest singular value of [A - lambda I, B] is " +
-          internal::formatNumber(smin) + ", at most " + internal::formatNumber(rank_tolerance) + " of its norm " + internal::formatNumber(smax) +
+          internal::shortNumber(smin) + ", at most " + internal::shortNumber(rank_tolerance) + " of its norm " + internal::shortNumber(smax) +
           "); no feedback can move it: actuate that mode (change B) or leave it out of the model");
     }
   }
@@ -119,7 +119,7 @@ void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::
           who + ": (Q, A) is not detectable: the eigenvalue " + formatComplex(lambda[i]) + " of A is " +
           unstableWord(domain) +
           " and unobserved by the cost (PBH test: the smallest singular value of [A - lambda I; Q] is " +
-          internal::formatNumber(smin) + ", at most " + internal::formatNumber(rank_tolerance) + " of its norm " + internal::formatNumber(smax) +
+          internal::shortNumber(smin) + ", at most " + internal::shortNumber(rank_tolerance) + " of its norm " + internal::shortNumber(smax) +
           "); the cheapest control would leave that mode alone: give it weight in Q");
     }
   }
@@ -211,7 +211,7 @@ Eigen::MatrixXd checkedInitialGain(const Eigen::MatrixXd& A, const Eigen::Matrix
   if (domain == TimeDomain::Continuous ? !(m < 0.0) : !(m < 1.0))
     throw std::invalid_argument(who + ": initial_gain does not stabilize A - B K (" +
                                 (domain == TimeDomain::Continuous ? "largest real part " : "spectral radius ") +
-                                internal::formatNumber(m) + "); Newton's method needs a stabilizing start");
+                                internal::shortNumber(m) + "); Newton's method needs a stabilizing start");
   return K0;
 }
 
@@ -243,9 +243,9 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
     return (M - M.transpose()).cwiseAbs().maxCoeff() / std::max(M.cwiseAbs().maxCoeff(), kTiny);
   };
   if (asymmetry(Q) > options.symmetry_tolerance)
-    throw std::invalid_argument(who + ": Q must be symmetric (relative asymmetry " + internal::formatNumber(asymmetry(Q)) + ")");
+    throw std::invalid_argument(who + ": Q must be symmetric (relative asymmetry " + internal::shortNumber(asymmetry(Q)) + ")");
   if (asymmetry(R) > options.symmetry_tolerance)
-    throw std::invalid_argument(who + ": R must be symmetric (relative asymmetry " + internal::formatNumber(asymmetry(R)) + ")");
+    throw std::invalid_argument(who + ": R must be symmetric (relative asymmetry " + internal::shortNumber(asymmetry(R)) + ")");
   CheckedWeights w{0.5 * (Q + Q.transpose()), 0.5 * (R + R.transpose())};
   const Eigen::VectorXd q_eigenvalues = symmetricEigenvalues(w.Q), r_eigenvalues = symmetricEigenvalues(w.R);
   // Rounding in assembling Q = C'C leaves eigenvalues down to about -n eps ||Q||; a margin of
@@ -254,11 +254,11 @@ CheckedWeights checkRiccatiInputs(const Eigen::Ref<const Eigen::MatrixXd>& A,
                          std::max(q_eigenvalues.cwiseAbs().maxCoeff(), kTiny);
   if (q_eigenvalues[0] < q_floor)
     throw std::invalid_argument(who + ": Q must be positive semi-definite (smallest eigenvalue " +
-                                internal::formatNumber(q_eigenvalues[0]) + "): a negative state cost is not a regulator's");
+                                internal::shortNumber(q_eigenvalues[0]) + "): a negative state cost is not a regulator's");
   if (!(r_eigenvalues[0] >
         static_cast<double>(m) * std::numeric_limits<double>::epsilon() * r_eigenvalues.cwiseAbs().maxCoeff()))
     throw std::invalid_argument(who + ": R must be positive definite (smallest eigenvalue " +
-                                internal::formatNumber(r_eigenvalues[0]) + "): every input needs a positive cost");
+                                internal::shortNumber(r_eigenvalues[0]) + "): every input needs a positive cost");
   requireStabilizable(A, B, domain, options.rank_tolerance, who);
   requireDetectable(A, w.Q, domain, options.rank_tolerance, who);
   return w;

@@ -15,7 +15,7 @@
 namespace armopt::control {
 namespace {
 
-using internal::formatNumber;
+using internal::shortNumber;
 
 // Bounds of the saturation: both given (checked against each other and u*) or neither (+-inf).
 void saturationBounds(const EquilibriumDesignOptions& options, const Eigen::VectorXd& u_star,
@@ -35,11 +35,11 @@ void saturationBounds(const EquilibriumDesignOptions& options, const Eigen::Vect
     const double lo = options.u_min[i], hi = options.u_max[i];
     if (std::isnan(lo) || std::isnan(hi) || !(lo < hi))
       throw std::invalid_argument("designEquilibriumLqr: torque bounds of joint " + std::to_string(i + 1) +
-                                  " need lo < hi, got [" + formatNumber(lo) + ", " + formatNumber(hi) + "]");
+                                  " need lo < hi, got [" + shortNumber(lo) + ", " + shortNumber(hi) + "]");
     if (!(lo < u_star[i] && u_star[i] < hi))
       throw std::invalid_argument("designEquilibriumLqr: the equilibrium torque u" + std::to_string(i + 1) + " = " +
-                                  formatNumber(u_star[i]) + " N m is not strictly inside its bounds [" +
-                                  formatNumber(lo) + ", " + formatNumber(hi) +
+                                  shortNumber(u_star[i]) + " N m is not strictly inside its bounds [" +
+                                  shortNumber(lo) + ", " + shortNumber(hi) +
                                   "]: the saturated arm cannot even hold x*; widen the bounds");
   }
   design.u_min = options.u_min;
@@ -63,7 +63,7 @@ std::string matrixText(const std::string& title, const Eigen::MatrixXd& M) {
 
 std::string vectorText(const Eigen::VectorXd& v) {
   std::string s;
-  for (Eigen::Index i = 0; i < v.size(); ++i) s += (i ? ", " : "") + formatNumber(v[i], 10);
+  for (Eigen::Index i = 0; i < v.size(); ++i) s += (i ? ", " : "") + shortNumber(v[i], 10);
   return s;
 }
 
@@ -83,7 +83,7 @@ Eigen::VectorXd broadcastDiagonal(const Eigen::Ref<const Eigen::VectorXd>& given
                                 std::to_string(given.size()));
   for (Eigen::Index i = 0; i < size; ++i)
     if (!std::isfinite(d[i]) || (positive ? !(d[i] > 0.0) : !(d[i] >= 0.0)))
-      throw std::invalid_argument(what + ": entry " + std::to_string(i + 1) + " is " + formatNumber(d[i]) +
+      throw std::invalid_argument(what + ": entry " + std::to_string(i + 1) + " is " + shortNumber(d[i]) +
                                   "; every entry must be finite and " + (positive ? "> 0" : ">= 0"));
   return d;
 }
@@ -140,7 +140,7 @@ nlohmann::json equilibriumDesignJson(const EquilibriumDesign& design) {
 std::string equilibriumDesignReport(const EquilibriumDesign& design) {
   const EquilibriumLqr& l = design.lqr;
   std::ostringstream s;
-  s << (l.discrete() ? "discrete LQR, period " + formatNumber(l.period) + " s (zero-order hold)"
+  s << (l.discrete() ? "discrete LQR, period " + shortNumber(l.period) + " s (zero-order hold)"
                      : std::string("continuous LQR"))
     << " about x* = (" << vectorText(l.x_equilibrium) << ")\n";
   s << "u* = (" << vectorText(l.u_equilibrium) << ") N m; control u = u* - K (x - x*)\n";
@@ -148,20 +148,20 @@ std::string equilibriumDesignReport(const EquilibriumDesign& design) {
   s << "closed-loop eigenvalues (" << (l.discrete() ? "z-plane" : "s-plane") << "):";
   for (Eigen::Index i = 0; i < l.closed_loop_eigenvalues.size(); ++i) {
     const auto z = l.closed_loop_eigenvalues[i];
-    s << (i ? ", " : " ") << formatNumber(z.real());
-    if (z.imag() != 0.0) s << (z.imag() < 0 ? " - " : " + ") << formatNumber(std::abs(z.imag())) << "i";
+    s << (i ? ", " : " ") << shortNumber(z.real());
+    if (z.imag() != 0.0) s << (z.imag() < 0 ? " - " : " + ") << shortNumber(std::abs(z.imag())) << "i";
   }
-  s << "\nRiccati relative residual " << formatNumber(l.riccati_residual, 3) << "\n";
+  s << "\nRiccati relative residual " << shortNumber(l.riccati_residual, 3) << "\n";
   if (design.region_of_attraction) {
     const RegionOfAttractionResult& r = *design.region_of_attraction;
     const RegionOfAttractionOptions& o = design.region_of_attraction_options;
-    s << "region of attraction (sampled estimate, not a certificate): radius " << formatNumber(r.radius, 4)
-      << " rad (max-norm of q - q*, qd = 0), " << formatNumber(100.0 * r.fraction, 4) << " % of " << o.samples
-      << " samples converge within " << formatNumber(o.horizon) << " s";
+    s << "region of attraction (sampled estimate, not a certificate): radius " << shortNumber(r.radius, 4)
+      << " rad (max-norm of q - q*, qd = 0), " << shortNumber(100.0 * r.fraction, 4) << " % of " << o.samples
+      << " samples converge within " << shortNumber(o.horizon) << " s";
     if (r.reached_max_radius)
       s << "; the largest radius tried converged: the region may be larger";
     else
-      s << "; at " << formatNumber(r.failed_radius, 4) << " rad only " << formatNumber(100.0 * r.failed_fraction, 4)
+      s << "; at " << shortNumber(r.failed_radius, 4) << " rad only " << shortNumber(100.0 * r.failed_fraction, 4)
         << " % do";
     s << " (seed " << o.seed << ", " << r.simulations << " simulations)\n";
   }

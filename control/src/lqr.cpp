@@ -42,7 +42,7 @@ Linearization linearizeAtEquilibrium(const dynamics::Model& model, const Eigen::
   for (int i = 0; i < nq; ++i)
     if (x[nq + i] != 0.0)
       throw std::invalid_argument(who + ": x = (q, qd) with qd" + std::to_string(i + 1) + " = " +
-                                  internal::formatNumber(x[nq + i]) +
+                                  internal::shortNumber(x[nq + i]) +
                                   " is not an equilibrium; an equilibrium of the arm is at rest: set qd = 0");
   if (!(options.equilibrium_tolerance > 0.0))
     throw std::invalid_argument(who + ": equilibrium_tolerance must be positive");
@@ -65,8 +65,8 @@ Linearization linearizeAtEquilibrium(const dynamics::Model& model, const Eigen::
   const double imbalance = f.cwiseAbs().maxCoeff();
   if (!(imbalance <= options.equilibrium_tolerance))
     throw std::invalid_argument(who + ": u = (" + formatVector(lin.u) + ") does not hold the arm at q = (" +
-                                formatVector(x.head(nq)) + "): ||f(x, u)||_inf = " + internal::formatNumber(imbalance) + " > " +
-                                internal::formatNumber(options.equilibrium_tolerance) + "; the holding torque there is (" +
+                                formatVector(x.head(nq)) + "): ||f(x, u)||_inf = " + internal::shortNumber(imbalance) + " > " +
+                                internal::shortNumber(options.equilibrium_tolerance) + "; the holding torque there is (" +
                                 formatVector(hold) + "): pass it, or leave u_equilibrium unset");
   return lin;
 }
@@ -126,7 +126,7 @@ ZeroOrderHold zeroOrderHold(const Eigen::Ref<const Eigen::MatrixXd>& A, const Ei
   if (A.cols() != n || B.rows() != n)
     throw std::invalid_argument("zeroOrderHold: A must be square and B must have A's rows");
   if (!(period > 0.0) || !std::isfinite(period))
-    throw std::invalid_argument("zeroOrderHold: the period must be positive and finite, not " + internal::formatNumber(period));
+    throw std::invalid_argument("zeroOrderHold: the period must be positive and finite, not " + internal::shortNumber(period));
   if (!A.allFinite() || !B.allFinite()) throw std::invalid_argument("zeroOrderHold: A and B must be finite");
   // Van Loan: expm([A B; 0 0] h) = [expm(A h), int_0^h expm(A s) ds B; 0, I].
   Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n + m, n + m);
@@ -167,7 +167,7 @@ EquilibriumLqr discreteTimeLinearQuadraticRegulator(const dynamics::Model& model
     throw std::invalid_argument(
         "discreteTimeLinearQuadraticRegulator: the controller period must be positive and "
         "finite (s), not " +
-        internal::formatNumber(period));
+        internal::shortNumber(period));
   const Linearization lin =
       linearizeAtEquilibrium(model, x_equilibrium, options, "discreteTimeLinearQuadraticRegulator");
   const ZeroOrderHold zoh = zeroOrderHold(lin.A, lin.B, period);

@@ -37,8 +37,8 @@ void checkInputs(const dynamics::Model& model, const EquilibriumLqr& c, const Ei
     const double u = c.u_equilibrium[i];
     if (!(u_min[i] < u && u < u_max[i]))
       throw std::invalid_argument(who + ": the equilibrium torque u*" + std::to_string(i + 1) + " = " +
-                                  internal::formatNumber(u, 10) + " is not strictly inside [u_min, u_max] = [" +
-                                  internal::formatNumber(u_min[i], 10) + ", " + internal::formatNumber(u_max[i], 10) +
+                                  internal::shortNumber(u, 10) + " is not strictly inside [u_min, u_max] = [" +
+                                  internal::shortNumber(u_min[i], 10) + ", " + internal::shortNumber(u_max[i], 10) +
                                   "]: the saturated controller cannot hold the equilibrium");
   }
   if (o.samples < 1) throw std::invalid_argument(who + ": samples must be at least 1");

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "armopt/control/riccati.hpp"
+#include "armopt/core/io.hpp"
 
 #include <Eigen/Core>
 
@@ -14,12 +15,7 @@
 namespace armopt::control::internal {
 
 // Numbers in the module's messages: a few significant digits, which is what a reader acts on.
-inline std::string formatNumber(double v, int digits = 6) {
-  std::ostringstream s;
-  s.precision(digits);
-  s << v;
-  return s.str();
-}
+using core::shortNumber;
 
 // Sizes, finiteness, symmetry (then symmetrized), Q >= 0, R > 0, stabilizability and
 // detectability; returns the symmetrized Q and R.

@@ -244,6 +244,18 @@ std::string formatNumber(double value) {
   return buf;
 }
 
+std::string shortNumber(double value, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, value);
+  return buf;
+}
+
+std::string fixedNumber(double value, int decimals) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f", decimals, value);
+  return buf;
+}
+
 std::string toCsv(const std::vector<std::string>& names, const Eigen::MatrixXd& values) {
   if (static_cast<Eigen::Index>(names.size()) != values.cols())
     throw std::invalid_argument("toCsv: " + std::to_string(names.size()) + " names for " +

@@ -2,6 +2,8 @@
 
 #include "armopt/identification/local_polynomial.hpp"
 
+#include "armopt/core/io.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -11,14 +13,9 @@
 namespace armopt::identification {
 namespace {
 
-std::string fmt(double v, const char* f = "%.3g") {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 // A p-value as text; below double precision's resolution of 1 - P it is only a bound.
-std::string pValue(double p) { return p < 1e-16 ? std::string("p < 1e-16") : "p = " + fmt(p, "%.2g"); }
+std::string pValue(double p) { return p < 1e-16 ? std::string("p < 1e-16") : "p = " + core::shortNumber(p, 2); }
 
 // Regularised lower incomplete gamma P(a, x) by its series (x < a + 1) and upper Q(a, x) by
 // Lentz's continued fraction otherwise (Numerical Recipes' gser/gcf): both converge quickly there.
@@ -213,11 +210,11 @@ ResidualDiagnostics diagnoseResiduals(const DiagnosticsInput& in) {
     if (!ch.tested || ch.white) continue;
     std::string s = ch.channel + " (";
     if (ch.whiteness.p_value < out.per_test_level)
-      s += "Ljung-Box Q = " + fmt(ch.whiteness.statistic) + " over " + std::to_string(ch.whiteness.lags) +
+      s += "Ljung-Box Q = " + core::shortNumber(ch.whiteness.statistic, 3) + " over " + std::to_string(ch.whiteness.lags) +
            " lags, " + pValue(ch.whiteness.p_value);
     if (ch.noise_p_value < out.per_test_level) {
       if (s.back() != '(') s += "; ";
-      s += "residuals " + fmt(ch.noise_ratio) + " times the short-window smoother's noise level, " +
+      s += "residuals " + core::shortNumber(ch.noise_ratio, 3) + " times the short-window smoother's noise level, " +
            pValue(ch.noise_p_value);
     }
     parts.push_back(s + ")");
@@ -227,7 +224,7 @@ ResidualDiagnostics diagnoseResiduals(const DiagnosticsInput& in) {
     for (std::size_t i = 0; i < parts.size(); ++i) list += (i ? ", " : "") + parts[i];
     out.warnings.push_back(
         "the residuals are not white noise in " + list + ", at the per-channel level " +
-        fmt(out.per_test_level, "%.2g") + " (" + fmt(100.0 * in.false_alarm_rate, "%.3g") +
+        core::shortNumber(out.per_test_level, 2) + " (" + core::shortNumber(100.0 * in.false_alarm_rate, 3) +
         " % false alarms per log): the model or the log is wrong (unmodelled dynamics such as another friction "
         "law, inputs not logged at every change, wrong time stamps), and the standard errors, which assume white "
         "noise, are too small");
@@ -236,10 +233,10 @@ ResidualDiagnostics diagnoseResiduals(const DiagnosticsInput& in) {
     if (!(p < kChiSquareLevel)) return;
     const double lo = chiSquareQuantile(0.5 * kChiSquareLevel, dof) / dof;
     const double hi = chiSquareQuantile(1.0 - 0.5 * kChiSquareLevel, dof) / dof;
-    out.warnings.push_back(std::string("the ") + what + " residuals are " + fmt(std::sqrt(reduced)) + " times " +
-                           option + " (reduced chi-square " + fmt(reduced, "%.4g") + ", outside [" +
-                           fmt(lo, "%.4g") + ", " + fmt(hi, "%.4g") + "], its 0.1 % two-sided range for " +
-                           fmt(dof, "%.0f") + " degrees of freedom): the given noise level (or the model) is off, "
+    out.warnings.push_back(std::string("the ") + what + " residuals are " + core::shortNumber(std::sqrt(reduced), 3) + " times " +
+                           option + " (reduced chi-square " + core::shortNumber(reduced, 4) + ", outside [" +
+                           core::shortNumber(lo, 4) + ", " + core::shortNumber(hi, 4) + "], its 0.1 % two-sided range for " +
+                           core::fixedNumber(dof, 0) + " degrees of freedom): the given noise level (or the model) is off, "
                            "and the standard errors, which assume it, are too " + (reduced > 1.0 ? "small" : "large"));
   };
   if (!robust && in.sigma_q_given)

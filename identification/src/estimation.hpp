@@ -8,6 +8,8 @@
 
 #include "shooting_cost.hpp"
 
+#include "armopt/core/io.hpp"
+
 #include <ceres/ceres.h>
 
 #include <Eigen/Core>
@@ -28,11 +30,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Smallest noise level used as a weight: a noise-free log still gets finite weights.
 constexpr double kSigmaFloor = 1e-12;
 
-inline std::string fmt(double v, const char* f = "%.3g") {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 inline std::string joinNames(const std::vector<std::string>& names) {
   std::string s;

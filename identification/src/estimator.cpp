@@ -8,7 +8,6 @@
 
 namespace armopt::identification {
 
-using detail::fmt;
 using detail::joinNames;
 
 
@@ -45,7 +44,7 @@ Identifiability checkIdentifiability(const std::vector<std::string>& names, cons
     } else {
       const double rel = f > 0.0 ? 1.0 / std::sqrt(f) : std::numeric_limits<double>::infinity();
       id.warnings.push_back(names[j] + " is not excited by this log: its standard error would be " +
-                            (std::isfinite(rel) ? fmt(100.0 * rel, "%.3g") + " %" : std::string("unbounded")) +
+                            (std::isfinite(rel) ? core::shortNumber(100.0 * rel, 3) + " %" : std::string("unbounded")) +
                             " of its model value even with every other parameter known: the fit holds it at its "
                             "model value and gives no standard error; record a log that moves the joints it acts "
                             "on (armopt excite designs one)");
@@ -80,7 +79,7 @@ Identifiability checkIdentifiability(const std::vector<std::string>& names, cons
         }
       groups.push_back(group);
       id.warnings.push_back("the log barely separates " + joinNames(group_names) +
-                            " (eigenvalue " + fmt(std::max(lambda, 0.0)) +
+                            " (eigenvalue " + core::shortNumber(std::max(lambda, 0.0), 3) +
                             " of the normalized information matrix): only a combination of them is well "
                             "determined, their standard errors are large and strongly correlated");
     }
@@ -94,12 +93,12 @@ Identifiability checkIdentifiability(const std::vector<std::string>& names, cons
           return g.size() == 2 && g[0] == a && g[1] == b;
         });
         const std::string text = names[a] + " and " + names[b] + " are not separated by this log (correlation " +
-                                 fmt(rho, "%.4f") + ")";
+                                 core::fixedNumber(rho, 4) + ")";
         if (named) {
           // Already named by its eigenvalue: add the correlation to that warning.
           for (auto& w : id.warnings)
             if (w.rfind("the log barely separates " + names[a] + " and " + names[b] + " ", 0) == 0)
-              w += "; correlation " + fmt(rho, "%.4f");
+              w += "; correlation " + core::fixedNumber(rho, 4);
         } else {
           id.warnings.push_back(text);
         }
@@ -413,7 +412,7 @@ void Estimation::singleShooting() {
     makeSingle(nearBound(map_, theta_));
     res_.warnings.push_back(
         "the log's motion is too sensitive to its initial state for one simulation of the whole " +
-        fmt(log_.duration(), "%.3g") + " s (a change of the initial state grows " + fmt(amplification_, "%.2g") +
+        core::shortNumber(log_.duration(), 3) + " s (a change of the initial state grows " + core::shortNumber(amplification_, 2) +
         "-fold: chaotic, or fast and barely damped), so the single-shooting fit was skipped: the estimates are "
         "those of multiple shooting over " + std::to_string(S_) + " segments and have no standard errors; fit "
         "shorter pieces of the log (a few seconds each) for them");

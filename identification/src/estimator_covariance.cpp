@@ -151,7 +151,7 @@ void Estimation::otherWarnings() {
   const Eigen::VectorXd lb = map_.lowerBounds();
   for (int j = 0; j < nf_; ++j)
     if (theta_[j] <= lb[j] * (1.0 + 1e-9) + 1e-15)
-      res_.warnings.push_back(map_.names()[j] + " ended at its lower bound (" + fmt(map_.physical(lb)[j], "%.6g") +
+      res_.warnings.push_back(map_.names()[j] + " ended at its lower bound (" + core::shortNumber(map_.physical(lb)[j], 6) +
                               "): the log asks for a non-physical value; its standard error is not meaningful");
   if (!res_.converged && !single_failed_)
     res_.warnings.push_back("the fit did not converge (" + summary_.message + "): the estimates are not final");
@@ -164,8 +164,8 @@ void Estimation::otherWarnings() {
   const bool clean_qd = res_.sigma_qd_estimated && sigma_qd_ < kNoiseFree;
   {
     std::vector<std::string> clean;
-    if (clean_q) clean.push_back("angles (" + fmt(sigma_q_) + " rad)");
-    if (clean_qd) clean.push_back("velocities (" + fmt(sigma_qd_) + " rad/s)");
+    if (clean_q) clean.push_back("angles (" + core::shortNumber(sigma_q_, 3) + " rad)");
+    if (clean_qd) clean.push_back("velocities (" + core::shortNumber(sigma_qd_, 3) + " rad/s)");
     if (!clean.empty())
       res_.warnings.push_back("the residuals of the logged " + joinNames(clean) +
                               " are at the level of the estimator's own integration error: the log looks "

@@ -63,6 +63,11 @@ void requireIncreasing(const Table& table, const std::string& name);
 // "%.17g": 17 significant digits, which always read back to the same double (not always the
 // shortest such form; round trips are what the files need).
 std::string formatNumber(double value);
+// A number for people to read in messages and reports: `digits` significant digits ("%.*g").
+// Files and --json carry every digit (formatNumber).
+std::string shortNumber(double value, int digits = 6);
+// The same with a fixed number of decimals ("%.*f"), for quantities read to a fixed resolution.
+std::string fixedNumber(double value, int decimals);
 std::string toCsv(const std::vector<std::string>& names, const Eigen::MatrixXd& values);
 // Writes the CSV whole, or not at all (temporary file, then rename).
 void writeCsv(const std::string& path, const std::vector<std::string>& names,
