@@ -19,6 +19,7 @@ add_library(armopt_control
   src/mpc.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
+armopt_precompile_headers(armopt_control library ${ARMOPT_PCH_LIBRARY})
 set_target_properties(armopt_control PROPERTIES EXPORT_NAME control)
 target_include_directories(armopt_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -9,6 +9,7 @@ add_library(armopt_core
   src/json_reader.cpp
 )
 add_library(armopt::core ALIAS armopt_core)
+armopt_precompile_headers(armopt_core library ${ARMOPT_PCH_LIBRARY})
 set_target_properties(armopt_core PROPERTIES EXPORT_NAME core)
 target_include_directories(armopt_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

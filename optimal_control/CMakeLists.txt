@@ -9,6 +9,7 @@ add_library(armopt_optimal_control
   src/mesh_refinement.cpp
 )
 add_library(armopt::optimal_control ALIAS armopt_optimal_control)
+armopt_precompile_headers(armopt_optimal_control library ${ARMOPT_PCH_LIBRARY})
 set_target_properties(armopt_optimal_control PROPERTIES EXPORT_NAME optimal_control)
 target_compile_features(armopt_optimal_control PUBLIC cxx_std_20)
 target_include_directories(armopt_optimal_control PUBLIC

@@ -15,6 +15,7 @@ function(armopt_module_tests module)
   add_executable(armopt_${module}_tests ${sources})
   target_link_libraries(armopt_${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main armopt_warnings)
   target_compile_options(armopt_${module}_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
+  armopt_precompile_headers(armopt_${module}_tests test ${ARMOPT_PCH_TEST})
   target_include_directories(armopt_${module}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(armopt_${module}_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -36,6 +37,7 @@ if(identification_test_sources)
     GTest::gtest GTest::gtest_main armopt_warnings)
   target_include_directories(armopt_identification_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(armopt_identification_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
+  armopt_precompile_headers(armopt_identification_tests test ${ARMOPT_PCH_TEST})
   target_compile_definitions(armopt_identification_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
@@ -65,6 +67,8 @@ add_executable(armopt_nomalloc_tests nomalloc/test_no_malloc.cpp)
 target_include_directories(armopt_nomalloc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(armopt_nomalloc_tests PRIVATE armopt::dynamics armopt::core GTest::gtest GTest::gtest_main
   armopt_warnings)
+target_compile_options(armopt_nomalloc_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
+armopt_precompile_headers(armopt_nomalloc_tests test ${ARMOPT_PCH_TEST})
 gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)
 
 # The installed package, used as a user would (tests/install/install_and_build_examples.cmake).

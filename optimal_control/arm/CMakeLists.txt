@@ -11,6 +11,7 @@ add_library(armopt_arm_optimal_control
   src/start_pool.cpp
 )
 add_library(armopt::arm_optimal_control ALIAS armopt_arm_optimal_control)
+armopt_precompile_headers(armopt_arm_optimal_control library ${ARMOPT_PCH_LIBRARY})
 set_target_properties(armopt_arm_optimal_control PROPERTIES EXPORT_NAME arm_optimal_control)
 target_compile_features(armopt_arm_optimal_control PUBLIC cxx_std_20)
 target_include_directories(armopt_arm_optimal_control PUBLIC

@@ -70,4 +70,4 @@ void requirePositive(double value, const std::string& option, const std::string&
 #define ARMOPT_CONCAT_INNER(a, b) a##b
 #define ARMOPT_CONCAT(a, b) ARMOPT_CONCAT_INNER(a, b)
 #define ARMOPT_REGISTER_COMMAND(name, setup) \
-  static const bool ARMOPT_CONCAT(armopt_registered_, __LINE__) = ::armopt::app::registerCommand(name, setup)
+  static const bool ARMOPT_CONCAT(armopt_registered_, __COUNTER__) = ::armopt::app::registerCommand(name, setup)
