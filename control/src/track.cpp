@@ -120,18 +120,23 @@ std::unique_ptr<Controller> makeController(const TrackOptions& o, std::shared_pt
 
 std::string mpcReport(const MpcStats& m, const MpcOptions& o) {
   char line[512];
+  std::string s;
   std::snprintf(line, sizeof line,
                 "MPC                    %d re-solves at %g Hz (period %.1f ms), horizon %g s on %d intervals, %s "
                 "budget, at most %d iterations\n  solve time             median %.2f ms, p95 %.2f ms, max %.2f ms "
-                "against the %.1f ms period: %s\n  iterations             median %g, p95 %g, max %d\n  overruns  "
-                "             %d (previous plan kept), failures %d; first solve %.1f ms, %d iterations (before the "
-                "run)\n",
+                "against the %.1f ms period: %s\n",
                 m.ticks, 1.0 / m.period, 1e3 * m.period, m.horizon, m.intervals, mpcBudgetName(o.budget).c_str(),
                 o.max_iterations, 1e3 * m.seconds_median, 1e3 * m.seconds_p95, 1e3 * m.seconds_max, 1e3 * m.period,
-                m.real_time ? "real time (p95 within the period)" : "NOT real time (p95 over the period)",
-                m.iterations_median, m.iterations_p95, m.iterations_max, m.overruns, m.failures,
-                1e3 * m.prepare_seconds, m.prepare_iterations);
-  return line;
+                m.real_time ? "real time (p95 within the period)" : "NOT real time (p95 over the period)");
+  s += line;
+  std::snprintf(line, sizeof line,
+                "  CPU time               median %.2f ms, p95 %.2f ms, max %.2f ms (the solve's own, without other "
+                "processes)\n  iterations             median %g, p95 %g, max %d\n  overruns               %d "
+                "(previous plan kept), failures %d; first solve %.1f ms, %d iterations (before the run)\n",
+                1e3 * m.cpu_seconds_median, 1e3 * m.cpu_seconds_p95, 1e3 * m.cpu_seconds_max, m.iterations_median,
+                m.iterations_p95, m.iterations_max, m.overruns, m.failures, 1e3 * m.prepare_seconds,
+                m.prepare_iterations);
+  return s + line;
 }
 
 nlohmann::json named(const std::vector<std::string>& names, const Eigen::VectorXd& v) {
