@@ -183,7 +183,7 @@ TEST(Model, AxesOfAnyMagnitudeAreNormalized) {
     EXPECT_LE((axis - unit).norm(), 2e-16) << given.transpose();
   }
   // Scaled by a power of two the direction is the same bit for bit, whatever the magnitude.
-  for (const Eigen::Vector3d d : {Eigen::Vector3d(3, 4, 0), Eigen::Vector3d(0.3, -1.7, 2.9)}) {
+  for (const Eigen::Vector3d& d : {Eigen::Vector3d(3, 4, 0), Eigen::Vector3d(0.3, -1.7, 2.9)}) {
     const Eigen::Vector3d plain = axisOf(d);
     for (int p : {-1000, -700, -3, 5, 700, 1000}) EXPECT_EQ(axisOf(std::ldexp(1.0, p) * d), plain) << "2^" << p;
   }
