@@ -133,12 +133,7 @@ TEST(Shooting, SensitivitiesMatchFiniteDifferences) {
 // docs/formats.md, Limits: a parameter step into a negative density is refused by name outside a
 // solver, and inside Ceres' callback (the residual block of every fit) it makes the evaluation
 // return false, with no exception crossing Ceres, so that Ceres shrinks its step.
-// DISABLED: on a clean build (CI of 764f83f) the evaluation at the nominal point after the two
-// refused ones returns false (line "EXPECT_TRUE(cost.Evaluate(...))" below), and evaluated first at
-// the nominal point, the refused ones then return true: the cost's cached state, not the
-// refusal, decides. Open bug (issue 10, point 4); enable again when ShootingCost evaluates the same
-// way whatever came before.
-TEST(Shooting, DISABLED_ANegativeDensityStepIsRefusedWithoutAnExceptionThroughCeres) {
+TEST(Shooting, ANegativeDensityStepIsRefusedWithoutAnExceptionThroughCeres) {
   LogSpec spec;
   spec.duration = 1.0;
   const ai::Log log = armopt::test::makeLog(spec);
@@ -176,7 +171,10 @@ TEST(Shooting, DISABLED_ANegativeDensityStepIsRefusedWithoutAnExceptionThroughCe
 
   // A whole Ceres solve started there: the refused evaluations do not end the fit in an
   // exception; from the physical start the same block evaluates.
-  theta = map.nominalTheta();
+  // Copied into theta's own storage: `theta = map.nominalTheta()` would move the temporary's buffer
+  // in and leave `blocks` pointing at freed memory.
+  const Eigen::VectorXd nominal_theta = map.nominalTheta();
+  theta = nominal_theta;
   EXPECT_TRUE(cost.Evaluate(blocks.data(), residuals.data(), jacobians.data()));
   theta[1] = -0.5;
   ceres::Problem problem;
