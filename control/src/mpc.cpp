@@ -54,15 +54,7 @@ NodeGrid referenceGrid(const TrackingReference& ref, const oc::ContinuousDynamic
                        oc::Transcription::Method method, double interval) {
   const double T = ref.duration();
   const int intervals = std::max(1, static_cast<int>(std::ceil(T / interval - 1e-9)));
-  oc::Problem grid = ref.transcription().problem();
-  grid.x_lower.resize(0);
-  grid.x_upper.resize(0);
-  grid.u_lower.resize(0);
-  grid.u_upper.resize(0);
-  grid.final_state.resize(0);
-  grid.free_time.reset();
-  grid.cost = oc::CostWeights{};
-  grid.duration = intervals * interval;
+  const oc::Problem grid = interpolationProblem(ref.transcription().problem(), intervals * interval);
   const auto on_grid = oc::makeTranscription(method, dynamics, grid, oc::Mesh(intervals));
   const Eigen::VectorXd w = oc::interpolateSolution(ref.transcription(), ref.solution(), *on_grid);
   const Eigen::VectorXd t = on_grid->nodeTimes(w);

@@ -61,15 +61,7 @@ TrackingReference::TrackingReference(std::shared_ptr<const oc::ContinuousDynamic
   ticks_ = std::max(1, static_cast<int>(std::ceil(T_ / h_ - 1e-9)));
   // States at the ticks: the solution interpolated onto a trapezoidal mesh whose knots are the
   // ticks (unbounded, fixed time t_N; past T interpolateSolution holds the last knot).
-  oc::Problem grid = tr_->problem();
-  grid.x_lower.resize(0);
-  grid.x_upper.resize(0);
-  grid.u_lower.resize(0);
-  grid.u_upper.resize(0);
-  grid.final_state.resize(0);
-  grid.free_time.reset();
-  grid.cost = oc::CostWeights{};
-  grid.duration = tickTime(ticks_);
+  const oc::Problem grid = interpolationProblem(tr_->problem(), tickTime(ticks_));
   std::vector<double> lengths(static_cast<std::size_t>(ticks_), h_);
   const oc::TrapezoidalCollocation on_ticks(*dynamics_, grid, oc::Mesh(lengths));
   const Eigen::VectorXd w = oc::interpolateSolution(*tr_, z_, on_ticks);
@@ -117,6 +109,19 @@ void TrackingReference::meanControl(double t0, double t1, Eigen::Ref<Eigen::Vect
   }
   if (t1 > T_) u += (t1 - std::max(t0, T_)) * u_hold_;
   u /= (t1 - t0);
+}
+
+oc::Problem interpolationProblem(const oc::Problem& problem, double duration) {
+  oc::Problem grid = problem;
+  grid.x_lower.resize(0);
+  grid.x_upper.resize(0);
+  grid.u_lower.resize(0);
+  grid.u_upper.resize(0);
+  grid.final_state.resize(0);
+  grid.free_time.reset();
+  grid.cost = oc::CostWeights{};
+  grid.duration = duration;
+  return grid;
 }
 
 TrackingReference armReference(const arm_optimal_control::ArmProblem& problem, const oc::Trajectory& trajectory,

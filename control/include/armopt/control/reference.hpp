@@ -123,4 +123,8 @@ class TrackingReference {
 TrackingReference armReference(const arm_optimal_control::ArmProblem& problem,
                                const optimal_control::Trajectory& trajectory, const ReferenceOptions& options = {});
 
+// `problem` without bounds, final state, free time or cost, lasting `duration`: the problem of a
+// mesh that a solution is only interpolated onto (the tick grid, MPC's node grid).
+optimal_control::Problem interpolationProblem(const optimal_control::Problem& problem, double duration);
+
 }  // namespace armopt::control
