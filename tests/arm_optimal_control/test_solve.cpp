@@ -47,6 +47,11 @@ void print(const std::string& what, const OptimizeReport& r) {
   std::printf("%s: %s, J = %.10f, %d iterations, %d intervals, local error %.3g, resimulation %.3g, %.3f s\n",
               what.c_str(), r.result.status.c_str(), r.result.cost, r.iterations, r.intervals, r.local_error,
               r.resimulation_error, r.solve_seconds);
+  if (r.history.size() > 1) {
+    std::printf("  iterations per solve:");
+    for (const SolveRecord& s : r.history) std::printf(" %d%s", s.iterations, s.duals ? " (primal-dual)" : "");
+    std::printf("\n");
+  }
 }
 
 // Iterations against the README's figure: within 5 % (rounded up; see the top for why).
@@ -184,12 +189,18 @@ TEST(Optimize, SwingUpRefinedFrom25IntervalsReachesTheTolerance) {
   const OptimizeReport r = optimize(p);
   print("SU-1 HS from N=25 refined to 1e-4", r);
   ASSERT_TRUE(r.result.success) << r.result.status;
-  EXPECT_NEAR(r.result.cost, 136.080617302, 1e-6 * 136.080617302);
-  EXPECT_EQ(r.intervals, 176);
-  EXPECT_EQ(r.refinements, 7);
-  EXPECT_EQ(r.history.size(), 8u);  // no pass needed the cold retry
-  expectIterations(r.iterations, 362);
-  EXPECT_NEAR(r.local_error, 8.55e-5, 0.005e-5);
+  EXPECT_NEAR(r.result.cost, 136.080532775, 1e-6 * 136.080532775);
+  EXPECT_EQ(r.intervals, 169);
+  EXPECT_EQ(r.refinements, 4);
+  ASSERT_EQ(r.history.size(), 5u);  // no pass needed a retry
+  expectIterations(r.iterations, 291);
+  EXPECT_NEAR(r.local_error, 8.22e-5, 0.005e-5);
+  // The first three passes start too far from their optimum for the carried multipliers (their
+  // interpolated points' scaled defects exceed refinement_duals_max_defect): primal only, 149,
+  // 41 and 19 iterations; the last starts primal-dual and takes 4 (primal only: 18).
+  for (std::size_t k = 1; k < 4; ++k) EXPECT_FALSE(r.history[k].duals) << k;
+  EXPECT_TRUE(r.history[4].duals);
+  EXPECT_LE(r.history[4].iterations, 6);
   EXPECT_TRUE(r.tolerance_met);
   EXPECT_EQ(r.refinement_stop, "tolerance met");
   EXPECT_FALSE(r.refinement_stagnated);

@@ -84,7 +84,7 @@ oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, WarmStart warm, cons
     o.numeric_options["slack_bound_frac"] = 1e-9;
   } else if (warm == WarmStart::interpolated) {
     // A refinement pass starts from the previous optimum interpolated onto the finer mesh
-    // (primal only: the coarser mesh's multipliers do not fit). Ipopt's cold defaults (mu_init 0.1,
+    // (primal only, when the multipliers are not carried over: OptimizeOptions::refinement_duals). Ipopt's cold defaults (mu_init 0.1,
     // bound_push 0.01) would first push that point away from its active bounds; a barrier of
     // 1e-3 and bound push of 1e-6 keep it. Measured on SU-1 refined from 25 intervals to 1e-4:
     // 140 iterations for the first pass instead of 215 (mu_init 1e-5, the iterate is not yet
@@ -287,9 +287,10 @@ struct Driver {
     if (options.progress) options.progress(s);
   }
 
-  void record(const std::string& phase, const oc::Transcription& t, const oc::Result& r, double local_error) {
+  void record(const std::string& phase, const oc::Transcription& t, const oc::Result& r, double local_error,
+              bool duals = false) {
     rep.history.push_back({phase, t.intervals(), r.status, r.success, r.cost, r.iterations, r.solve_seconds,
-                           r.function_seconds, local_error});
+                           r.function_seconds, local_error, duals});
     rep.iterations += r.iterations;
     rep.function_seconds += r.function_seconds;
     rep.solver_seconds += r.solver_seconds;
@@ -329,9 +330,10 @@ struct Driver {
     std::size_t best_record = 0;
     for (std::size_t s = 0; s < starts.size(); ++s) {
       detail::StartOutcome& o = outcomes[s];
-      for (std::size_t k = 0; k + 1 < o.results.size(); ++k) record(o.phases[k], *tr, o.results[k], kNaN);
+      for (std::size_t k = 0; k + 1 < o.results.size(); ++k)
+        record(o.phases[k], *tr, o.results[k], kNaN, k == 0 && starts[s].duals);
       oc::Result r = std::move(o.results.back());
-      record(o.phases.back(), *tr, r, kNaN);
+      record(o.phases.back(), *tr, r, kNaN, o.results.size() == 1 && starts[s].duals);
       if (!have_best || better(r, best)) {
         best = std::move(r);
         rep.start = static_cast<int>(s);
@@ -366,6 +368,20 @@ struct Driver {
     return out;
   }
 
+  // The multipliers of the current solution carried onto `finer` (z0: its interpolated point),
+  // when there are any to carry (Ipopt's final ones: NLopt gives none, a failed solve's are not an
+  // optimum's) and z0 is close enough to use them (OptimizeOptions::refinement_duals_max_defect).
+  std::optional<oc::Duals> carriedDuals(const oc::Transcription& finer, const Eigen::VectorXd& z0) const {
+    if (!options.refinement_duals || c.problem.solver.name != Solver::Ipopt || !best.success ||
+        best.iterate != "solution" || best.lambda.size() != tr->numConstraints())
+      return std::nullopt;
+    oc::Duals coarse{best.lambda, best.z_lower, best.z_upper, best.barrier};
+    // Far from the new mesh's optimum the old multipliers and barrier (the ~1e-9 of a converged
+    // solve) hold Ipopt on a path it must leave: start primal only there.
+    if (!(finer.maxScaledDefect(z0) <= options.refinement_duals_max_defect)) return std::nullopt;
+    return oc::interpolateDuals(*tr, best.z, coarse, finer, z0);
+  }
+
   // Stage 2: with transcription.tolerance, refine the mesh until the local error is under it, or
   // say why not (rep.refinement_stop).
   void refineToTolerance() {
@@ -393,14 +409,25 @@ struct Driver {
       }
       std::unique_ptr<oc::Transcription> finer = c.transcription(oc::Mesh(next));
       const Eigen::VectorXd z0 = oc::interpolateSolution(*tr, best.z, *finer);
-      oc::Result r = solve(c, *finer, z0, WarmStart::interpolated, options);
-      if (!r.success) {
-        // A warm start can stall; try once from the interpolated point with the cold settings.
-        record("refinement " + std::to_string(pass) + " (warm)", *finer, r, kNaN);
-        r = solve(c, *finer, z0, WarmStart::cold, options);
+      const std::string phase = "refinement " + std::to_string(pass);
+      const std::optional<oc::Duals> duals = carriedDuals(*finer, z0);
+      oc::Result r;
+      bool primal_dual = false;  // the pass's final solve started from the carried multipliers
+      if (duals) {
+        r = solve(c, *finer, z0, WarmStart::interpolated, options, &*duals);
+        primal_dual = r.success;
+        if (!r.success) record(phase + " (primal-dual)", *finer, r, kNaN, true);
+      }
+      if (!primal_dual) {
+        r = solve(c, *finer, z0, WarmStart::interpolated, options);
+        if (!r.success) {
+          // A warm start can stall; try once from the interpolated point with the cold settings.
+          record(phase + " (warm)", *finer, r, kNaN);
+          r = solve(c, *finer, z0, WarmStart::cold, options);
+        }
       }
       const oc::LocalError le_next = r.success ? oc::localError(*finer, r.z) : oc::LocalError{kNaN, kNaN, {}};
-      record("refinement " + std::to_string(pass), *finer, r, le_next.max);
+      record(phase, *finer, r, le_next.max, primal_dual);
       ++rep.refinements;
       if (!r.success) {
         // Keep the last solved mesh: a valid optimum whose local error is over the tolerance

@@ -64,7 +64,8 @@ nlohmann::json summaryJson(const ArmProblem& problem, const OptimizeReport& rep)
   for (const SolveRecord& s : rep.history)
     h.push_back({{"phase", s.phase}, {"intervals", s.intervals}, {"status", s.status}, {"success", s.success},
                  {"cost", core::jsonNumber(s.cost)}, {"iterations", s.iterations}, {"seconds", s.seconds},
-                 {"function_seconds", s.function_seconds}, {"local_error", core::jsonNumber(s.local_error)}});
+                 {"function_seconds", s.function_seconds}, {"local_error", core::jsonNumber(s.local_error)},
+                 {"duals", s.duals}});
   j["history"] = h;
   j["peak_u"] = core::jsonArray(rep.peak_u);
   j["peak_joint_force"] = core::jsonArray(rep.peak_joint_force);

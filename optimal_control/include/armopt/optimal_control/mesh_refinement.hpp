@@ -8,6 +8,7 @@
 
 #include <Eigen/Core>
 
+#include "armopt/optimal_control/ipopt_solver.hpp"
 #include "armopt/optimal_control/transcription.hpp"
 
 namespace armopt::optimal_control {
@@ -17,6 +18,25 @@ namespace armopt::optimal_control {
 /// is the collocation cubic itself), controls by the old transcription's own interpolant, the
 /// final time and the peak variable carried over; clamped to the bounds of `to`.
 Eigen::VectorXd interpolateSolution(const Transcription& from, const Eigen::VectorXd& z, const Transcription& to);
+
+/// The multipliers of the solution z of `from` (Ipopt's, in the NLP's own unscaled rows) as
+/// multipliers of `to` (same problem, another mesh; z_to its interpolated point), so that the
+/// re-solve can start primal-dual (Betts §4.7 re-solves from the interpolated solution; the
+/// multipliers are carried as the discretizations of continuous functions they are):
+/// - a Simpson or trapezoidal defect row's multiplier approximates the costate, O(1) whatever h
+///   is: interpolated in time between the interval centres;
+/// - a Hermite (midpoint) defect row's multiplier is O(h_k) (its stationarity at x_mid balances
+///   terms weighted by 4 h_k / 6): carried as lambda / h_k and multiplied by the new h;
+/// - path-constraint rows, peak rows and the bound multipliers of node variables are node
+///   quadrature weights w_j times a density: carried as value / w_j, knots from knots and
+///   midpoints from midpoints, times the new weight; the peak rows then rescaled so that their
+///   sum, which the stationarity in the peak variable fixes, is the old one;
+/// - the fixed boundary values (x(0), fixed entries of x(T)) and T and the peak variable keep their
+///   multipliers: they are point conditions, not densities.
+/// Linear interpolation keeps z_lower, z_upper >= 0; the barrier is carried as is. Throws
+/// std::invalid_argument when the sizes do not fit `from` or the problems differ in layout.
+Duals interpolateDuals(const Transcription& from, const Eigen::VectorXd& z, const Duals& duals,
+                       const Transcription& to, const Eigen::VectorXd& z_to);
 
 /// Most parts one interval is split into in one pass (a non-finite error is split into 4).
 inline constexpr int kMaxSplit = 8;

@@ -39,6 +39,18 @@ struct OptimizeOptions {
   int max_refinements = 8;
   /// Mesh-size cap for refinement.
   int max_intervals = 4000;
+  /// A refinement pass starts primal-dual from the coarser mesh's multipliers carried onto the
+  /// new mesh (oc::interpolateDuals) when it has them (Ipopt, a solved pass); false: primal only.
+  /// On by default: where it is used a pass takes half the iterations or fewer, to the same
+  /// optimum (README, "Mesh refinement"); a pass that fails from it is retried primal only.
+  bool refinement_duals = true;
+  /// ... but only when the interpolated point is near the new mesh's optimum: its largest scaled
+  /// defect (Ipopt's starting infeasibility, state units per second) at most this. Farther, the
+  /// carried barrier (~1e-9, a converged solve's) keeps the iterate on a path it must leave:
+  /// SU-1's first pass from 25 intervals starts at 0.48 and took 373 iterations primal-dual
+  /// against 149 primal only, while MT-1's from 12 starts at 0.13 and took 10 against 15, and
+  /// the later passes of both (2e-2 and below) half or less.
+  double refinement_duals_max_defect = 0.2;
   /// A guess that replaces the problem's (e.g. from a file given on the command line), and its
   /// saved multipliers if any (used when they fit the first mesh, see optimize()).
   const oc::Trajectory* guess = nullptr;
@@ -62,6 +74,9 @@ struct SolveRecord {
   double seconds = 0.0;
   double function_seconds = 0.0;  // of seconds: in the NLP's callbacks (oc::Result)
   double local_error = 0.0;  // NaN when not computed (failed solve)
+  /// Started primal-dual: from saved multipliers (a file) or, in a refinement pass, from the
+  /// coarser mesh's carried over.
+  bool duals = false;
 };
 
 struct OptimizeReport {
@@ -141,10 +156,14 @@ oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, WarmStart warm, cons
 ///    primal point equal to the trajectory's; otherwise primal only, and warm_start_note says why;
 /// 2. with transcription.tolerance: while the local error is over it (and at most
 ///    max_refinements times), split every interval whose local error exceeds the tolerance into
-///    2 parts, or 3 when halving cannot be enough (local error ~ h^(order+1)), interpolate the
+///    the least m >= 2 parts that lands it at half the tolerance (local error ~ h^(order+1);
+///    oc::refineMesh), stopping on stagnation (the error of split intervals failed to halve:
+///    refinement_stop names them), interpolate the
 ///    solution onto the new mesh (states by the cubic Hermite interpolant, controls by the
-///    scheme's own interpolant; primal only: the multipliers of another mesh do not fit) and solve warm.
-///    A failed pass keeps the last solved mesh (the local error is then over the tolerance);
+///    scheme's own interpolant), carry the multipliers over (oc::interpolateDuals; Ipopt only,
+///    unless refinement_duals is false) and solve warm, primal-dual; a pass that fails so is
+///    retried primal only. A failed pass keeps the last solved mesh (the local error is then
+///    over the tolerance);
 /// 3. local and resimulation errors and peak loads of the final solution.
 /// Never throws for a failed solve (the report says); throws std::invalid_argument for a bad
 /// problem or guess.
