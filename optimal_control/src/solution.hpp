@@ -33,9 +33,14 @@ inline void complete(const Transcription& tr, Result& r) {
   r.constraints = tr.numConstraints();
 }
 
+// Which second derivatives are approximations: the dynamics', the path constraint's or both
+// (each by its own hessian(); the interfaces' defaults are central differences of the Jacobian).
 inline std::string exactHessianNote(const Transcription& tr) {
-  return tr.hessianIsExact() ? "exact"
-                               : "exact cost; dynamics second derivatives by central differences of the jacobian";
+  if (tr.hessianIsExact()) return "exact";
+  const bool dynamics = !tr.dynamics().hessianIsExact();
+  const bool path = tr.pathConstraint() != nullptr && !tr.pathConstraint()->hessianIsExact();
+  const std::string what = dynamics && path ? "dynamics and path-constraint" : dynamics ? "dynamics" : "path-constraint";
+  return "exact cost; " + what + " second derivatives by central differences of the jacobian";
 }
 
 }  // namespace armopt::optimal_control::detail

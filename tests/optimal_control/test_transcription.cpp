@@ -306,7 +306,10 @@ TEST(Transcription, PathConstraintActsLikeTheSameStateBound) {
   EXPECT_GT(a.cost, 12.5);  // the limit costs effort
   EXPECT_NEAR(a.cost, b.cost, 1e-7);
   EXPECT_LE(a.trajectory.x.row(1).maxCoeff(), 1.2 + 1e-7);
-  EXPECT_EQ(a.hessian, "exact cost; dynamics second derivatives by central differences of the jacobian");
+  // The double integrator's Hessian is exact (it is linear); the path constraint's is the
+  // interface's difference default, and the note names it.
+  EXPECT_EQ(a.hessian, "exact cost; path-constraint second derivatives by central differences of the jacobian");
+  EXPECT_EQ(b.hessian, "exact");
 }
 
 TEST(Transcription, RefusesBadInput) {

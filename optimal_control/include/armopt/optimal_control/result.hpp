@@ -47,7 +47,8 @@ struct Result {
   int variables = 0;
   int constraints = 0;
   /// How second derivatives were obtained: "exact", "exact cost; dynamics second derivatives by
-  /// central differences of the jacobian", "limited-memory" (BFGS), or "none".
+  /// central differences of the jacobian" (or "path-constraint", or "dynamics and
+  /// path-constraint": whichever hessianIsExact() denies), "limited-memory" (BFGS), or "none".
   std::string hessian;
   // The solution and its multipliers (for a warm start, see solveIpopt with Duals): z, lambda
   // (per constraint) and the bound multipliers z_lower, z_upper (Ipopt only; NLopt leaves them
