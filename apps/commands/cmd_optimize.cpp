@@ -128,7 +128,9 @@ std::function<int()> setup(CLI::App& parent, GlobalOptions& global) {
       "1e-10) from the interval's first knot under the scheme's control interpolant clamped to the bounds. A "
       "warning goes to stderr when it exceeds transcription.tolerance, or 1e-3 when the problem gives none; with "
       "transcription.tolerance the mesh is refined (intervals over it split into the least number of parts that "
-      "lands them at half the tolerance, warm-started) until it holds or refinement stagnates.\n"
+      "lands them at half the tolerance, warm-started, primal-dual from the coarser mesh's multipliers when "
+      "the interpolated start is close) until it holds or refinement stagnates; the summary's refinements "
+      "counts the passes and refinement_stop says why they ended.\n"
       "Exit codes: 0 solved; 3 the solver failed (infeasible, limits): the last iterate and the summary "
       "(success: false) are still written for inspection; 1 bad input (nothing written).");
   auto args = std::make_shared<OptimizeArgs>();

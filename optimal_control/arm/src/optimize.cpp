@@ -84,8 +84,8 @@ oc::IpoptOptions ipoptOptionsFor(const ArmProblem& problem, WarmStart warm, cons
     o.numeric_options["slack_bound_frac"] = 1e-9;
   } else if (warm == WarmStart::interpolated) {
     // A refinement pass starts from the previous optimum interpolated onto the finer mesh
-    // (primal only, when the multipliers are not carried over: OptimizeOptions::refinement_duals). Ipopt's cold defaults (mu_init 0.1,
-    // bound_push 0.01) would first push that point away from its active bounds; a barrier of
+    // (primal only, when the multipliers are not carried over: OptimizeOptions::refinement_duals).
+    // Ipopt's cold defaults (mu_init 0.1, bound_push 0.01) would first push that point away from its active bounds; a barrier of
     // 1e-3 and bound push of 1e-6 keep it. Measured on SU-1 refined from 25 intervals to 1e-4:
     // 140 iterations for the first pass instead of 215 (mu_init 1e-5, the iterate is not yet
     // close enough for so small a barrier) or 125-130 with more iterations later (0.1 / 1e-2).
