@@ -252,7 +252,9 @@ void checkFidelity(const ArmProblem& p, const std::string& what) {
   EXPECT_LE(outside, 0.0) << what;
 
   // Refinement met the tolerance, or stopped on stagnation naming the intervals (and warns).
-  if (!rep.tolerance_met) {
+  if (!p.transcription.tolerance) {
+    EXPECT_EQ(rep.refinement_stop, "no tolerance given");
+  } else if (!rep.tolerance_met) {
     EXPECT_TRUE(rep.refinement_stagnated) << what << ": " << rep.refinement_stop;
     EXPECT_EQ(rep.refinement_stop.rfind("stagnation: splitting did not halve the local error in [", 0), 0u)
         << rep.refinement_stop;
@@ -310,6 +312,14 @@ TEST(UnseenBangBang, TwoLinkPeakTorque) {
                         {"cost", {{"peak", 1.0}, {"effort", 1e-3}}},
                         {"transcription", {{"method", "hermite-simpson"}, {"intervals", 20}, {"tolerance", 1e-4}}}};
   checkFidelity(writeAndLoad(problem, "two_link_peak"), "2-link peak torque");
+}
+
+// The shipped bang-bang problems, as they are: the same checks (no tolerance is given, so no
+// refinement). Disabled: ~12 s of CPU (two 3-link solves on 100 intervals), a measurement for the
+// README rather than a suite test; run with --gtest_also_run_disabled_tests.
+TEST(BangBangFidelity, DISABLED_ShippedMinimumTimeAndPeakTorque) {
+  for (const char* name : {"swing_up_min_time", "swing_up_peak"})
+    checkFidelity(loadProblem(std::string(ARMOPT_SOURCE_DIR) + "/examples/problems/" + name + ".json"), name);
 }
 
 }  // namespace
