@@ -3,7 +3,6 @@
 
 #include "riccati_internal.hpp"
 
-#include "armopt/arm_optimal_control/arm_dynamics.hpp"
 #include "armopt/core/io.hpp"
 #include "armopt/core/json.hpp"
 
@@ -83,13 +82,13 @@ FiniteHorizonLqr finiteHorizonDiscreteLqr(const std::vector<Eigen::MatrixXd>& A,
   return out;
 }
 
-Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const TrackingReference& reference,
-                  const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
-                  const Eigen::Ref<const Eigen::MatrixXd>& Qf, const PeriodMapOptions& options) {
+namespace {
+
+// The design along `reference` with the period maps of `map` (sizes checked by the callers).
+Tvlqr designAlong(PeriodMap& map, const TrackingReference& reference, const Eigen::Ref<const Eigen::MatrixXd>& Q,
+                  const Eigen::Ref<const Eigen::MatrixXd>& R, const Eigen::Ref<const Eigen::MatrixXd>& Qf) {
   const auto start = std::chrono::steady_clock::now();
   const int nx = reference.nx(), nu = reference.nu(), N = reference.ticks();
-  if (dynamics.nx() != nx || dynamics.nu() != nu)
-    throw std::invalid_argument("designTvlqr: the dynamics and the reference differ in size");
   requireWeights(Q, R, Qf, nx, nu, "designTvlqr");
   Tvlqr g;
   g.period = reference.period();
@@ -100,7 +99,6 @@ Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const Tra
   g.A.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nx));
   g.B.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nu));
   g.hold_defect.resize(N);
-  PeriodMap map(dynamics, options);
   Eigen::VectorXd x_next(nx);
   for (int k = 0; k < N; ++k) {
     map.jacobians(g.x_ref.col(k), g.u_ff.col(k), g.period, x_next, g.A[static_cast<std::size_t>(k)],
@@ -116,6 +114,17 @@ Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const Tra
   g.integrator_evaluations = map.stats().evaluations;
   g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return g;
+}
+
+}  // namespace
+
+Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const TrackingReference& reference,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Qf, const PeriodMapOptions& options) {
+  if (dynamics.nx() != reference.nx() || dynamics.nu() != reference.nu())
+    throw std::invalid_argument("designTvlqr: the dynamics and the reference differ in size");
+  PeriodMap map(dynamics, options);
+  return designAlong(map, reference, Q, R, Qf);
 }
 
 Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& options) {
@@ -134,8 +143,10 @@ Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& option
   // The hold: the discrete LQR at the final pose (at rest: armReference checked it).
   EquilibriumLqr hold =
       discreteTimeLinearQuadraticRegulator(*model, reference.finalState(), reference.period(), Q, R, hold_options);
-  const arm_optimal_control::ArmDynamics planning(*model);  // exact Jet Jacobians
-  Tvlqr g = designTvlqr(planning, reference, Q, R, options.Qf ? *options.Qf : hold.S, options.period_map);
+  if (model->nq() != reference.nu() || 2 * model->nq() != reference.nx())
+    throw std::invalid_argument("designTvlqr: the reference's model and its states differ in size");
+  PeriodMap map(*model, options.period_map);  // the planning model, its fused exact right-hand side
+  Tvlqr g = designAlong(map, reference, Q, R, options.Qf ? *options.Qf : hold.S);
   g.hold = std::move(hold);
   g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return g;

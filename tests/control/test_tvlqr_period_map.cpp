@@ -3,8 +3,10 @@
 // differences of the map itself integrated at rtol 1e-12, and one RK4 step of the same period is
 // far from both (the reason the design integrates the variational equations).
 #include "armopt/arm_optimal_control/arm_dynamics.hpp"
+#include "armopt/control/arm_variational.hpp"
 #include "armopt/control/lqr.hpp"
 #include "armopt/control/period_map.hpp"
+#include "armopt/control/tvlqr.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/step.hpp"
 
@@ -98,6 +100,48 @@ TEST(TvlqrPeriodMap, ArmJacobiansMatchDifferencesOfTheMap) {
   }
 }
 
+// The fused variational right-hand side against the generic one (ArmDynamics' Jet Jacobians, then
+// F_x Phi + [0 F_u]), on arms of 2, 3 and 5 links (compile-time sizes, and the run-time path with
+// two Jet passes). Both are exact, so they differ by rounding only: the qdd rows go through M^-1,
+// which amplifies the rounding of dtau (|dtau Phi| up to ~1e2 here) by |M^-1| (~1e3 on the light
+// last link), hence a bound of 1e-12 relative to each column's largest entry.
+TEST(TvlqrPeriodMap, FusedRightHandSideMatchesTheJetJacobians) {
+  std::mt19937 rng(11);
+  for (const int links : {2, 3, 5}) {
+    dyn::Model model = dyn::defaultArm();
+    while (static_cast<int>(model.links.size()) > links) model.links.pop_back();
+    while (static_cast<int>(model.links.size()) < links) model.links.push_back(model.links.back());
+    if (model.friction.size() > 1) model.friction.assign(static_cast<std::size_t>(links), model.friction[0]);
+    const int n = links, nx = 2 * n, nz = nx * (1 + nx + n);
+    ArmVariationalRhs fused(model);
+    ASSERT_EQ(fused.size(), nz);
+    const aoc::ArmDynamics arm(model);
+    for (int trial = 0; trial < 5; ++trial) {
+      const Eigen::VectorXd z = test::gaussian(nz, 1, rng), u = 5.0 * test::gaussian(n, 1, rng);
+      Eigen::VectorXd zdot(nz), expected(nz), f(nx);
+      fused.evaluate(z, u, zdot);
+      Eigen::MatrixXd Fx(nx, nx), Fu(nx, n);
+      arm.jacobian(z.head(nx), u, f, Fx, Fu);
+      expected.head(nx) = f;
+      const Eigen::Map<const Eigen::MatrixXd> P(z.data() + nx, nx, nx + n);
+      Eigen::Map<Eigen::MatrixXd> dP(expected.data() + nx, nx, nx + n);
+      dP = Fx * P;
+      dP.rightCols(n) += Fu;
+      const Eigen::Map<const Eigen::MatrixXd> got(zdot.data() + nx, nx, nx + n);
+      EXPECT_LT((zdot.head(nx) - f).cwiseAbs().maxCoeff(), 1e-12 * std::max(1.0, f.cwiseAbs().maxCoeff()));
+      double worst = 0.0;
+      for (int c = 0; c < nx + n; ++c)
+        worst = std::max(worst, (got.col(c) - dP.col(c)).cwiseAbs().maxCoeff() /
+                                    std::max(1.0, dP.col(c).cwiseAbs().maxCoeff()));
+      EXPECT_LT(worst, 1e-12) << links << " links, trial " << trial;
+    }
+  }
+  const dyn::Model arm3 = dyn::defaultArm();
+  ArmVariationalRhs rhs(arm3);
+  Eigen::VectorXd wrong(5);
+  EXPECT_THROW(rhs.evaluate(Eigen::VectorXd::Zero(5), Eigen::VectorXd::Zero(3), wrong), std::invalid_argument);
+}
+
 // The bar on the design's own inputs: along SU-1's reference (300 periods of 10 ms under
 // the held feed-forward), the default method (extrapolation) gives A_k, B_k within 1e-8 of DOPRI5
 // sensitivities integrated at rtol 1e-13, for fewer evaluations than DOPRI5 at the default 1e-11.
@@ -110,9 +154,12 @@ TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
   tight.integrator.rtol = 1e-13;
   tight.integrator.atol = 1e-15;
   PeriodMap reference(arm, tight), dopri5(arm, dopri);
-  Eigen::MatrixXd A(6, 6), B(6, 3), Ar(6, 6), Br(6, 3);
-  Eigen::VectorXd x(6), xr(6);
-  double eA = 0.0, eB = 0.0, ex = 0.0, eA5 = 0.0, eB5 = 0.0;
+  // What designTvlqr runs: the fused right-hand side at the tolerances set from the bar, and the
+  // generic right-hand side at the same tolerances (the same steps and orders, so rounding apart).
+  PeriodMap design(*ref->model(), tvlqrPeriodMapDefaults()), generic(arm, tvlqrPeriodMapDefaults());
+  Eigen::MatrixXd A(6, 6), B(6, 3), Ar(6, 6), Br(6, 3), Ad(6, 6), Bd(6, 3), Ag(6, 6), Bg(6, 3);
+  Eigen::VectorXd x(6), xr(6), xd(6), xg(6);
+  double eA = 0.0, eB = 0.0, ex = 0.0, eA5 = 0.0, eB5 = 0.0, eAd = 0.0, eBd = 0.0, exd = 0.0, eg = 0.0;
   for (int k = 0; k < ref->ticks(); ++k) {
     const Eigen::VectorXd x0 = ref->states().col(k), u = ref->feedForward().col(k);
     reference.jacobians(x0, u, ref->period(), xr, Ar, Br);
@@ -123,7 +170,23 @@ TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
     dopri5.jacobians(x0, u, ref->period(), x, A, B);
     eA5 = std::max(eA5, (A - Ar).cwiseAbs().maxCoeff());
     eB5 = std::max(eB5, (B - Br).cwiseAbs().maxCoeff());
+    design.jacobians(x0, u, ref->period(), xd, Ad, Bd);
+    eAd = std::max(eAd, (Ad - Ar).cwiseAbs().maxCoeff());
+    eBd = std::max(eBd, (Bd - Br).cwiseAbs().maxCoeff());
+    exd = std::max(exd, (xd - xr).cwiseAbs().maxCoeff());
+    generic.jacobians(x0, u, ref->period(), xg, Ag, Bg);
+    eg = std::max({eg, (Ag - Ad).cwiseAbs().maxCoeff(), (Bg - Bd).cwiseAbs().maxCoeff(), (xg - xd).cwiseAbs().maxCoeff()});
   }
+  std::printf("design's maps (fused, rtol = atol = 1e-9): |dA| %.2e |dB| %.2e |dx| %.2e (%ld evaluations); "
+              "generic at the same tolerances %.2e from them (%ld)\n",
+              eAd, eBd, exd, design.stats().evaluations, eg, generic.stats().evaluations);
+  EXPECT_LT(eAd, 1e-8);
+  EXPECT_LT(eBd, 1e-8);
+  EXPECT_LT(exd, 1e-8);
+  EXPECT_EQ(design.stats().evaluations, generic.stats().evaluations);
+  // Rounding only (the 1e-12 relative of the right-hand sides over one period, |A| ~ 10).
+  EXPECT_LT(eg, 1e-11);
+  EXPECT_LT(design.stats().evaluations, fast.stats().evaluations);
   const long fast_evaluations = fast.stats().evaluations, dopri_evaluations = dopri5.stats().evaluations;
   std::printf("SU-1, 300 periods: extrapolation |dA| %.2e |dB| %.2e |dx| %.2e (%ld evaluations); DOPRI5 at 1e-11 "
               "|dA| %.2e |dB| %.2e (%ld)\n",

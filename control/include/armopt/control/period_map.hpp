@@ -30,9 +30,19 @@
 #include "armopt/core/integrators.hpp"
 #include "armopt/optimal_control/dynamics_interface.hpp"
 
+#include "armopt/dynamics/model.hpp"
+
 #include <Eigen/Core>
 
+#include <memory>
+
+namespace armopt::arm_optimal_control {
+class ArmDynamics;
+}
+
 namespace armopt::control {
+
+class ArmVariationalRhs;
 
 // DOPRI5 tolerances of the period map: rtol 1e-11, atol 1e-13. The Jacobians feed a Riccati
 // recursion over hundreds of periods and are compared with differences of the map at 1e-8, so
@@ -69,6 +79,14 @@ class PeriodMap {
  public:
   // Keeps a reference to `dynamics`, which must outlive the map.
   explicit PeriodMap(const optimal_control::ContinuousDynamics& dynamics, const PeriodMapOptions& options = {});
+  // The arm's map (x = (q, qd), u the joint torques, the model's nominal parameters): the same
+  // flow as over arm_optimal_control::ArmDynamics(model), with the variational equations
+  // evaluated by the fused right-hand side of arm_variational.hpp (about half the work per
+  // evaluation). Keeps a reference to `model`, which must outlive the map.
+  explicit PeriodMap(const dynamics::Model& model, const PeriodMapOptions& options = {});
+  PeriodMap(dynamics::Model&&, const PeriodMapOptions& = {}) = delete;  // would dangle
+  ~PeriodMap();
+  PeriodMap(PeriodMap&&) noexcept;
 
   int nx() const { return nx_; }
   int nu() const { return nu_; }
@@ -86,7 +104,10 @@ class PeriodMap {
   core::IntegratorStats stats() const;
 
  private:
+  PeriodMap(std::unique_ptr<const arm_optimal_control::ArmDynamics> owned, const PeriodMapOptions& options);
   void check(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h) const;
+  template <class Rhs>
+  void integrateVariational(Rhs& rhs, double h);
 
   const optimal_control::ContinuousDynamics* f_;
   int nx_, nu_;
@@ -97,6 +118,8 @@ class PeriodMap {
   double carried_step_ = 0.0;  // the last jacobians() call's proposed step (0: none yet)
   Eigen::VectorXd u_, x_, z_, xdot_;
   Eigen::MatrixXd Fx_, Fu_;
+  std::unique_ptr<const arm_optimal_control::ArmDynamics> owned_;  // the arm constructor's dynamics
+  std::unique_ptr<ArmVariationalRhs> arm_;                         // its fused right-hand side
 };
 
 }  // namespace armopt::control

@@ -40,6 +40,19 @@ namespace armopt::control {
 Eigen::MatrixXd defaultTrackingQ(int joints);
 Eigen::MatrixXd defaultTrackingR(int joints);
 
+// The period maps of the design: Gragg-Bulirsch-Stoer extrapolation at rtol = atol = 1e-9. The
+// issue's bar is A_k, B_k within 1e-8 of the exact flow's sensitivities; the error control bounds
+// the lower-order solution of each step's table (T_(j,j-1)) a decade below it, and the step keeps
+// the higher-order T_jj: measured along SU-1, 1.8e-10 off DOPRI5 at rtol 1e-13 over the 300
+// periods (tests/control/test_tvlqr_period_map.cpp), for 17 instead of 23 evaluations per period
+// at the map's own default rtol 1e-11.
+inline PeriodMapOptions tvlqrPeriodMapDefaults() {
+  PeriodMapOptions o;
+  o.integrator.rtol = 1e-9;
+  o.integrator.atol = 1e-9;
+  return o;
+}
+
 struct TvlqrOptions {
   // Per-step state weight (nx x nx); empty = defaultTrackingQ: 100 per rad^2 of angle, 1 per
   // (rad/s)^2 of velocity. An angle error of 0.1 rad then costs as much as 1 N m of extra torque
@@ -52,8 +65,8 @@ struct TvlqrOptions {
   Eigen::MatrixXd R;
   // Terminal weight (nx x nx); none = the hold's infinite-horizon S (above).
   std::optional<Eigen::MatrixXd> Qf;
-  // The period map's integrator.
-  PeriodMapOptions period_map;
+  // The period maps' integrator (tvlqrPeriodMapDefaults: the tolerances from the 1e-8 bar).
+  PeriodMapOptions period_map = tvlqrPeriodMapDefaults();
   // The hold's Riccati solver.
   DareOptions dare;
 };
