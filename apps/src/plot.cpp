@@ -474,6 +474,69 @@ void publishPictures(const fs::path& dir, const fs::path& out, const std::string
 
 }  // namespace
 
+namespace {
+
+// The poses, the scenes, gnuplot on every script, then the pictures into out_dir (all or none);
+// `series` is the time-series picture the caller's script in `dir` draws.
+void render(const ad::Model& model, const oc::Trajectory& d, const fs::path& dir, const fs::path& out,
+            const std::string& out_dir, const std::string& gnuplot, const std::string& series,
+            const PlotOptions& options, PlotResult& result) {
+  const PoseTimes times = poseTimes(d.t[0], d.t[d.t.size() - 1], options);
+  writePoseFiles(dir, model, d, times);
+  writeSceneScripts(dir, model);
+  writeAnimationScripts(dir, times, options);
+  const std::string script = fs::path(series).replace_extension(".gp").string();
+  const std::vector<std::pair<std::string, std::string>> jobs = {
+      {script, series}, {"arm.gp", "arm.gif"}, {"filmstrip.gp", "filmstrip.png"}};
+  std::error_code ec;
+  for (const auto& [file, picture] : jobs) {
+    runGnuplot(gnuplot, dir, file);
+    if (fs::file_size(dir / picture, ec) == 0 || ec)
+      throw std::runtime_error("gnuplot made no " + picture + " from " + file);
+  }
+  publishPictures(dir, out, out_dir, jobs);
+  for (const auto& job : jobs) result.files.push_back((out / job.second).string());
+  result.frames = static_cast<int>(times.frames.size());
+  result.frame_seconds = times.dt;
+}
+
+// tracking.png: per panel, each joint's log column (solid) and its reference (dashed, same
+// colour); `ref` holds q_ref, qd_ref, u_ff per row.
+void writeTrackingScript(const fs::path& dir, const oc::Trajectory& d, const Eigen::MatrixXd& ref, int n,
+                         const std::string& source) {
+  const int rows = static_cast<int>(d.t.size());
+  std::ostringstream dat;
+  for (int r = 0; r < rows; ++r) {
+    dat << num(d.t[r]);
+    for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
+    for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
+    for (int j = 0; j < 3 * n; ++j) dat << ' ' << num(ref(r, j));
+    dat << '\n';
+  }
+  writeText(dir / "tracking.dat", dat.str());
+  std::ostringstream gp;
+  gp << "set terminal pngcairo size 1000,1000 font 'Sans,10' noenhanced\nset output 'tracking.png'\n"
+     << "set multiplot layout 3,1 title "
+     << quoted(fs::path(source).filename().string() + ": closed-loop log (solid) against its reference (dashed)")
+     << "\nset grid\nset key outside right top\nset lmargin 10\nset rmargin 14\n"
+     << "set xrange [" << num(d.t[0]) << ":" << num(d.t[rows - 1]) << "]\nn = " << n << "\n";
+  const char* labels[] = {"q (rad)", "qd (rad/s)", "u (N m)"};
+  const char* names[] = {"q", "qd", "u"};
+  const char* refs[] = {"_ref", "_ref", "_ff"};
+  for (int panel = 0; panel < 3; ++panel) {
+    const int own = 1 + panel * n, theirs = 1 + (3 + panel) * n;  // column before joint 1's
+    gp << "set ylabel '" << labels[panel] << "'\n";
+    if (panel == 2) gp << "set xlabel 't (s)'\n";
+    gp << "plot for [j=1:n] 'tracking.dat' using 1:(column(" << own << "+j)) with lines lw 1.5 lc j title sprintf('"
+       << names[panel] << "%d', j), \\\n  for [j=1:n] 'tracking.dat' using 1:(column(" << theirs
+       << "+j)) with lines lw 1.2 dt 2 lc j title sprintf('" << names[panel] << "%d" << refs[panel] << "', j)\n";
+  }
+  gp << "unset multiplot\n";
+  writeText(dir / "tracking.gp", gp.str());
+}
+
+}  // namespace
+
 PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const std::string& source,
                           const std::string& out_dir, const PlotOptions& options) {
   if (d.u.rows() != model.nq() || d.x.rows() != 2 * model.nq())
@@ -485,27 +548,40 @@ PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const
   const int rows = static_cast<int>(d.t.size());
   PlotResult result;
   for (int r = 0; r < rows; ++r) (nodeOf(d, r) ? result.midpoints : result.knots)++;
-
   TempDir tmp;
-  const fs::path& dir = tmp.path();
-  writeTimeSeriesScript(dir, d, model.nq(), source, result);
-  const PoseTimes times = poseTimes(d.t[0], d.t[rows - 1], options);
-  writePoseFiles(dir, model, d, times);
-  writeSceneScripts(dir, model);
-  writeAnimationScripts(dir, times, options);
+  writeTimeSeriesScript(tmp.path(), d, model.nq(), source, result);
+  render(model, d, tmp.path(), out, out_dir, gnuplot, "trajectory.png", options, result);
+  return result;
+}
 
-  const std::vector<std::pair<std::string, std::string>> jobs = {
-      {"trajectory.gp", "trajectory.png"}, {"arm.gp", "arm.gif"}, {"filmstrip.gp", "filmstrip.png"}};
-  std::error_code ec;
-  for (const auto& [script, picture] : jobs) {
-    runGnuplot(gnuplot, dir, script);
-    if (fs::file_size(dir / picture, ec) == 0 || ec)
-      throw std::runtime_error("gnuplot made no " + picture + " from " + script);
-  }
-  publishPictures(dir, out, out_dir, jobs);
-  for (const auto& job : jobs) result.files.push_back((out / job.second).string());
-  result.frames = static_cast<int>(times.frames.size());
-  result.frame_seconds = times.dt;
+bool isTrackingLog(const core::Table& table) {
+  return table.has("q1_ref") && table.has("qd1_ref") && table.has("u1_ff");
+}
+
+PlotResult plotTrackingLog(const ad::Model& model, const oc::Trajectory& motion, const core::Table& log,
+                           const std::string& source, const std::string& out_dir, const PlotOptions& options) {
+  const int n = model.nq();
+  if (motion.u.rows() != n || motion.x.rows() != 2 * n || motion.t.size() != log.rows())
+    throw std::invalid_argument("the log's motion has " + std::to_string(motion.u.rows()) + " joints and " +
+                                std::to_string(motion.t.size()) + " rows, the model " + std::to_string(n) +
+                                " joints and the table " + std::to_string(log.rows()) + " rows");
+  Eigen::MatrixXd ref(log.rows(), 3 * n);
+  const char* prefixes[] = {"q", "qd", "u"};
+  const char* suffixes[] = {"_ref", "_ref", "_ff"};
+  for (int block = 0; block < 3; ++block)
+    for (int j = 1; j <= n; ++j) {
+      std::string name = prefixes[block];
+      name += std::to_string(j);
+      name += suffixes[block];
+      ref.col(block * n + j - 1) = log.column(name);  // names the file and the column when absent
+    }
+  const fs::path out = checkedOutputDirectory(out_dir);
+  const std::string gnuplot = findGnuplot(options.gnuplot);
+  PlotResult result;
+  result.knots = static_cast<int>(motion.t.size());
+  TempDir tmp;
+  writeTrackingScript(tmp.path(), motion, ref, n, source);
+  render(model, motion, tmp.path(), out, out_dir, gnuplot, "tracking.png", options, result);
   return result;
 }
 

@@ -5,6 +5,7 @@
 #include "cli_helpers.hpp"
 
 #include "armopt/app/plot.hpp"
+#include "armopt/core/io.hpp"
 #include "armopt/arm_optimal_control/trajectory_file.hpp"
 #include "armopt/dynamics/kinematics.hpp"
 
@@ -12,6 +13,8 @@
 #include <cstdint>
 #include <cstdlib>
 #include <random>
+#include <set>
+#include <sstream>
 #include <string>
 
 namespace {
@@ -81,6 +84,84 @@ TEST_F(CliPlot, WritesThePngTheGifAndTheFilmstrip) {
   EXPECT_EQ(summary["files"].size(), 3u);
 }
 
+// A closed-loop log of `armopt track` (docs/formats.md): the small swing as the plant's motion, a
+// reference offset from it by known amounts, so the picture's data shows which is which.
+std::string smallTrackingLog(bool with_u2_ff = true) {
+  std::string csv = "t";
+  for (const char* block : {"q%d", "qd%d", "u%d", "q%d_ref", "qd%d_ref", "u%d_ff", "q%d_meas", "qd%d_meas"})
+    for (int j = 1; j <= 3; ++j) {
+      char name[16];
+      std::snprintf(name, sizeof name, block, j);
+      if (with_u2_ff || std::string(name) != "u2_ff") csv += std::string(",") + name;
+    }
+  csv += "\n";
+  for (int r = 0; r <= 8; ++r) {
+    const double t = 0.05 * r;
+    const double q[3] = {2 * t * t, -1.5707963267948966 + 3 * t * t, t}, qd[3] = {4 * t, 6 * t, 1.0};
+    const double u[3] = {5 - 10 * t, 12 - 20 * t, 1.5};
+    std::string line = armopt::core::formatNumber(t);
+    const auto add = [&line](double v) { line += "," + armopt::core::formatNumber(v); };
+    for (double v : q) add(v);
+    for (double v : qd) add(v);
+    for (double v : u) add(v);
+    for (double v : q) add(v + 0.1);   // q_ref
+    for (double v : qd) add(v - 0.2);  // qd_ref
+    for (int j = 0; j < 3; ++j)
+      if (with_u2_ff || j != 1) add(u[j] + 0.3);  // u_ff
+    for (double v : q) add(v);
+    for (double v : qd) add(v);
+    csv += line + "\n";
+  }
+  return csv;
+}
+
+TEST_F(CliPlot, DrawsAClosedLoopLogAgainstItsReference) {
+  writeFile(path("log.csv"), smallTrackingLog());
+  ::setenv("ARMOPT_PLOT_KEEP", "1", 1);
+  const auto r = run(args({"plot", "--traj", "log.csv", "--out", "pics"}));
+  ::unsetenv("ARMOPT_PLOT_KEEP");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("closed-loop log, 9 rows"), std::string::npos) << r.out;
+  std::set<std::string> names;
+  for (const auto& e : fs::directory_iterator(work() / "pics")) names.insert(e.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"arm.gif", "filmstrip.png", "tracking.png"}));
+  const std::string png = readFile(work() / "pics" / "tracking.png");
+  EXPECT_TRUE(startsWith(png, kPngMagic));
+  EXPECT_EQ(pngSize(png), std::make_pair(1000u, 1000u));
+  EXPECT_GT(png.size(), 20000u);
+  // The kept gnuplot data: each row holds the log's q, qd, u, then the reference's, offset as written.
+  const auto kept = r.err.find("kept ");
+  ASSERT_NE(kept, std::string::npos) << r.err;
+  const std::string dir = r.err.substr(kept + 5, r.err.find(' ', kept + 5) - kept - 5);
+  std::istringstream dat(readFile(fs::path(dir) / "tracking.dat"));
+  const std::string script = readFile(fs::path(dir) / "tracking.gp");
+  fs::remove_all(dir);
+  int rows = 0;
+  for (std::string line; std::getline(dat, line); ++rows) {
+    std::istringstream in(line);
+    std::vector<double> v;
+    for (double x; in >> x;) v.push_back(x);
+    ASSERT_EQ(v.size(), 19u);
+    for (int j = 0; j < 3; ++j) {
+      EXPECT_NEAR(v[10 + j] - v[1 + j], 0.1, 1e-8);
+      EXPECT_NEAR(v[13 + j] - v[4 + j], -0.2, 1e-8);
+      EXPECT_NEAR(v[16 + j] - v[7 + j], 0.3, 1e-8);
+    }
+  }
+  EXPECT_EQ(rows, 9);
+  EXPECT_NE(script.find("dt 2"), std::string::npos);  // the reference dashed
+  EXPECT_NE(script.find("_ff"), std::string::npos);
+
+  // --json says which kind it drew; a log without u2_ff is refused by name, nothing written.
+  const auto j = run(args({"plot", "--traj", "log.csv", "--out", "pics2", "--json"}));
+  expectSuccess(j);
+  EXPECT_EQ(nlohmann::json::parse(j.out)["kind"], "closed-loop log");
+  writeFile(path("short.csv"), smallTrackingLog(false));
+  const auto before = files();
+  expectFailure(run(args({"plot", "--traj", "short.csv", "--out", "pics3"})), "armopt plot: ", {"short.csv", "u2_ff"},
+                before);
+}
+
 TEST_F(CliPlot, RefusesABadTableAndWritesNothing) {
   writeFile(path("ragged.csv"), "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n0,0,0,0,0,0,0,0,0,0\n0.1,0,0,0,0,0,0,0,0\n");
   auto before = files();
@@ -106,7 +187,7 @@ TEST_F(CliPlot, RefusesABadTableAndWritesNothing) {
   writeFile(path("four.csv"),
             "t,q1,q2,q3,q4,qd1,qd2,qd3,qd4,u1,u2,u3,u4\n0,0,0,0,0,0,0,0,0,0,0,0,0\n1,0,0,0,0,0,0,0,0,0,0,0,0\n");
   before = files();
-  expectFailure(run(args({"plot", "--traj", "four.csv", "--out", "pics"})), "armopt plot: ", {"q4", "another model"},
+  expectFailure(run(args({"plot", "--traj", "four.csv", "--out", "pics"})), "armopt plot: ", {"q4", "another arm"},
                 before);
 
   before = files();

@@ -7,6 +7,7 @@
 // gnuplot scripts and data, to tweak a picture by hand) and names it on stderr.
 #pragma once
 
+#include "armopt/core/io.hpp"
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/optimal_control/problem.hpp"
@@ -57,5 +58,17 @@ std::string findGnuplot(const std::string& hint = "");
 PlotResult plotTrajectory(const dynamics::Model& model, const optimal_control::Trajectory& trajectory,
                           const std::string& source, const std::string& out_dir,
                           const PlotOptions& options = {});
+
+// A closed-loop log of `armopt track` (docs/formats.md, "Closed-loop log"): a table with the
+// reference's columns q1_ref, qd1_ref and u1_ff besides t, q.., qd.., u...
+bool isTrackingLog(const core::Table& table);
+// Writes out_dir/tracking.png (each joint's q against q_ref, qd against qd_ref and u against
+// u_ff, in three panels, the reference dashed in the joint's colour), and arm.gif and
+// filmstrip.png of the plant's motion, all or none as plotTrajectory. `motion` is the log's
+// t, q, qd, u (readTrajectory of the file), `log` the same file as readCsv's table, for the
+// reference's columns; one of joints 1..n missing is refused by name.
+PlotResult plotTrackingLog(const dynamics::Model& model, const optimal_control::Trajectory& motion,
+                           const core::Table& log, const std::string& source, const std::string& out_dir,
+                           const PlotOptions& options = {});
 
 }  // namespace armopt::app
