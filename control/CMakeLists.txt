@@ -17,6 +17,7 @@ add_library(armopt_control
   src/monte_carlo.cpp
   src/track.cpp
   src/mpc.cpp
+  src/kalman.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
 armopt_precompile_headers(armopt_control library ${ARMOPT_PCH_LIBRARY})

@@ -1,6 +1,7 @@
 // `armopt track --problem P --traj T.csv [--plant PLANT.json] --out LOG.csv --summary S.json
 //  [--controller tvlqr|lqr|open-loop|pd|mpc] [--rate HZ] [--hold S] [--q D] [--r D] [--qf D] [--kp D]
-//  [--kd D] [--noise-q S] [--noise-qd S] [--delay K] [--sense x|q] [--seed N] [--monte-carlo N
+//  [--kd D] [--noise-q S] [--noise-qd S] [--delay K] [--sense x|q] [--kalman-sigma-q S]
+//  [--kalman-sigma-u S] [--seed N] [--monte-carlo N
 //  [--spread density=S,friction=S | --from-fit FIT.json]] [--success-tol TOL] [--threads T]
 //  [--gains-out F.csv|F.json] [--mpc-rate HZ] [--horizon S] [--mpc-budget wall-clock|iterations]
 //  [--mpc-iterations N] [--json]`
@@ -116,9 +117,20 @@ std::function<int()> setupTrack(CLI::App& parent, armopt::app::GlobalOptions& gl
   sub->add_option("--delay", o.delay, "whole controller periods between a measurement and its command")
       ->capture_default_str()
       ->type_name("K");
-  sub->add_option("--sense", a->sense, "x: the whole state is measured; q: angles only (not available yet)")
+  sub->add_option("--sense", a->sense,
+                  "x: the whole state is measured; q: angles only, the controller runs on a Kalman filter's estimate "
+                  "(the planning model's period map along the reference; not with open-loop or --noise-qd)")
       ->capture_default_str()
       ->type_name("x|q");
+  sub->add_option_function<double>(
+         "--kalman-sigma-q", [&o](const double& v) { o.kalman_sigma_q = v; },
+         "--sense q: the angle noise the filter assumes (rad, standard deviation; default 1e-3)")
+      ->type_name("S");
+  sub->add_option_function<double>(
+         "--kalman-sigma-u", [&o](const double& v) { o.kalman_sigma_u = v; },
+         "--sense q: the unknown torque per joint the filter allows for (N m, standard deviation; default 2): "
+         "larger follows the angles more, smaller the model")
+      ->type_name("S");
   sub->add_option("--seed", o.seed, "seed of the sensor noise; Monte Carlo plant i draws from seed + i")
       ->capture_default_str()
       ->type_name("N");

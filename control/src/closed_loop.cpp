@@ -146,7 +146,12 @@ class Run {
     L.qd_ref.row(k) = xr.tail(n_).transpose();
     L.u_ff.row(k) = Eigen::Map<const Eigen::VectorXd>(feedForward(k), n_).transpose();
     L.q_meas.row(k) = (continuous_ ? x_.head(n_) : y_.head(n_)).transpose();
-    L.qd_meas.row(k) = (continuous_ ? x_.segment(n_, n_) : y_.tail(n_)).transpose();
+    // An estimating controller (--sense q) measured the angles only: its velocity estimate.
+    const Eigen::VectorXd* estimate = continuous_ ? nullptr : c_.stateEstimate();
+    if (estimate)
+      L.qd_meas.row(k) = estimate->tail(n_).transpose();
+    else
+      L.qd_meas.row(k) = (continuous_ ? x_.segment(n_, n_) : y_.tail(n_)).transpose();
   }
 
   void endError(const Eigen::VectorXd& x) {

@@ -42,9 +42,21 @@ void validate(const TrackOptions& o, int n) {
     throw std::invalid_argument("--spread and --from-fit describe the Monte Carlo plants: give --monte-carlo N too");
   if (o.spread && !o.from_fit.empty())
     throw std::invalid_argument("--spread and --from-fit are alternatives: give one of them");
-  if (o.sense == Sensing::Angles)
-    throw std::invalid_argument("--sense q (angles only, velocities from a Kalman filter) is not available yet: "
-                                "use --sense x");
+  if (o.sense == Sensing::Angles && o.controller == TrackController::OpenLoop)
+    throw std::invalid_argument("--sense q feeds a controller the Kalman filter's estimate; the open loop measures "
+                                "nothing: leave --sense out or choose another --controller");
+  if (o.sense == Sensing::Angles && o.sigma_qd > 0.0)
+    throw std::invalid_argument("--noise-qd is the velocity sensor's noise; with --sense q no velocity is measured: "
+                                "leave --noise-qd out");
+  if (o.sense != Sensing::Angles && (o.kalman_sigma_q || o.kalman_sigma_u))
+    throw std::invalid_argument("--kalman-sigma-q and --kalman-sigma-u tune the Kalman filter of --sense q: give "
+                                "--sense q too");
+  const auto positive = [](const std::optional<double>& v, const char* name) {
+    if (v && (!(*v > 0.0) || !std::isfinite(*v)))
+      throw std::invalid_argument(std::string(name) + " must be positive (a standard deviation)");
+  };
+  positive(o.kalman_sigma_q, "--kalman-sigma-q");
+  positive(o.kalman_sigma_u, "--kalman-sigma-u");
   const bool mpc = o.controller == TrackController::Mpc;
   const bool gains_used = o.controller == TrackController::Tvlqr || o.controller == TrackController::Lqr || mpc;
   if (!gains_used && (o.q_diagonal.size() || o.r_diagonal.size()))
@@ -116,6 +128,21 @@ std::unique_ptr<Controller> makeController(const TrackOptions& o, std::shared_pt
     }
   }
   throw std::invalid_argument("track: unknown controller");
+}
+
+// --sense q: the filter along the reference's period-map Jacobians (TVLQR's own when it is the
+// controller; otherwise a TVLQR design made for them, whose gains go unused) around `inner`.
+std::unique_ptr<Controller> withKalmanFilter(const TrackOptions& o, TrackResult& result,
+                                             std::unique_ptr<Controller> inner) {
+  KalmanOptions k;
+  if (o.kalman_sigma_q) k.sigma_q = *o.kalman_sigma_q;
+  if (o.kalman_sigma_u) k.sigma_u = *o.kalman_sigma_u;
+  const std::shared_ptr<const Tvlqr> along =
+      result.gains ? result.gains : std::make_shared<const Tvlqr>(designTvlqr(*result.reference));
+  auto filter = std::make_shared<const ReferenceKalman>(designReferenceKalman(*along, k));
+  result.kalman = k;
+  result.kalman_spectral_radius = filter->hold.estimator_eigenvalues.cwiseAbs().maxCoeff();
+  return std::make_unique<KalmanController>(result.reference, std::move(filter), std::move(inner), o.delay);
 }
 
 std::string mpcReport(const MpcStats& m, const MpcOptions& o) {
@@ -244,8 +271,10 @@ TrackResult track(const arm_optimal_control::ArmProblem& problem, const optimal_
   ro.rate = o.rate;
   result.reference = std::make_shared<const TrackingReference>(armReference(problem, trajectory, ro));
   std::shared_ptr<const Tvlqr> gains;
-  const std::unique_ptr<Controller> controller = makeController(o, result.reference, gains);
+  std::unique_ptr<Controller> controller = makeController(o, result.reference, gains);
   result.gains = gains;
+  result.sense = o.sense;
+  if (o.sense == Sensing::Angles) controller = withKalmanFilter(o, result, std::move(controller));
   result.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
   ClosedLoopOptions c;
@@ -256,7 +285,9 @@ TrackResult track(const arm_optimal_control::ArmProblem& problem, const optimal_
   c.seed = o.seed;
   c.success_tolerance = o.success_tolerance;
   result.nominal = simulateClosedLoop(distribution->nominal(), *result.reference, *controller, c);
-  if (const auto* mpc = dynamic_cast<const MpcController*>(controller.get())) {
+  const Controller* core = controller.get();
+  if (const auto* kalman = dynamic_cast<const KalmanController*>(core)) core = &kalman->inner();
+  if (const auto* mpc = dynamic_cast<const MpcController*>(core)) {
     result.mpc = mpc->stats();
     result.mpc_options = mpc->options();
   }
@@ -275,6 +306,16 @@ nlohmann::json trackSummaryJson(const TrackResult& r) {
   nlohmann::json j = closedLoopSummaryJson(r.nominal);
   j["design_seconds"] = r.design_seconds;
   j["plant"] = named(r.parameter_names, r.nominal_parameters);
+  j["sense"] = r.sense == Sensing::Angles ? "q" : "x";
+  if (r.kalman)
+    j["kalman"] = {{"sigma_q", r.kalman->sigma_q},
+                   {"sigma_u", r.kalman->sigma_u},
+                   {"sigma_process_q", r.kalman->sigma_process_q},
+                   {"sigma_process_qd", r.kalman->sigma_process_qd},
+                   {"initial_sigma_q", r.kalman->initial_sigma_q},
+                   {"initial_sigma_qd", r.kalman->initial_sigma_qd},
+                   {"prediction_rtol", r.kalman->prediction.rtol},
+                   {"hold_spectral_radius", r.kalman_spectral_radius}};
   if (r.mpc) j["mpc"] = mpcStatsJson(*r.mpc, r.mpc_options);
   if (r.monte_carlo) {
     nlohmann::json mc = monteCarloJson(*r.monte_carlo);
@@ -302,6 +343,13 @@ std::string trackReport(const TrackResult& r) {
   if (c.sigma_q > 0.0 || c.sigma_qd > 0.0 || c.delay > 0) {
     std::snprintf(line, sizeof line, "sensor noise sigma_q %g rad, sigma_qd %g rad/s, delay %d periods, seed %llu\n",
                   c.sigma_q, c.sigma_qd, c.delay, static_cast<unsigned long long>(c.seed));
+    s << line;
+  }
+  if (r.kalman) {
+    std::snprintf(line, sizeof line,
+                  "sensing: angles only; velocities from a Kalman filter (assumed sigma_q %g rad, torque noise "
+                  "sigma_u %g N m; hold's estimator poles |z| <= %.4f)\n",
+                  r.kalman->sigma_q, r.kalman->sigma_u, r.kalman_spectral_radius);
     s << line;
   }
   s << "plant:";

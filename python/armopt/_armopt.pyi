@@ -330,7 +330,8 @@ def track_trajectory(plan: Union[OptimizeResult, Path, str, dict],
                      r: Diagonal = None, qf: Diagonal = None, kp: Diagonal = None, kd: Diagonal = None,
                      sigma_q: float = 0.0, sigma_qd: float = 0.0, delay: int = 0, seed: int = 0, sense: str = "x",
                      monte_carlo: int = 0, spread: Union[None, str, dict] = None, from_fit: Optional[Path] = None,
-                     success_tolerance: float = 0.02, threads: int = 0) -> TrackResult: ...
+                     success_tolerance: float = 0.02, threads: int = 0, kalman_sigma_q: Optional[float] = None,
+                     kalman_sigma_u: Optional[float] = None) -> TrackResult: ...
 
 class RiccatiSolution:
     S: Vector

@@ -1158,7 +1158,8 @@ void bindTrack(py::module_& m) {
       [](py::object plan, py::object trajectory, py::object plant, const std::string& controller, double rate,
          double hold, py::object q, py::object r, py::object qf, py::object kp, py::object kd, double sigma_q,
          double sigma_qd, int delay, std::uint64_t seed, const std::string& sense, int monte_carlo, py::object spread,
-         py::object from_fit, double success_tolerance, int threads) {
+         py::object from_fit, double success_tolerance, int threads, py::object kalman_sigma_q,
+         py::object kalman_sigma_u) {
         auto out = std::make_shared<TrackHandle>();
         auto [problem, traj] = trackPlan(plan, trajectory);
         out->problem = problem;
@@ -1194,6 +1195,8 @@ void bindTrack(py::module_& m) {
         if (!from_fit.is_none()) o.from_fit = pathArgument(from_fit, "from_fit");
         o.success_tolerance = success_tolerance;
         o.threads = threads;
+        if (!kalman_sigma_q.is_none()) o.kalman_sigma_q = kalman_sigma_q.cast<double>();
+        if (!kalman_sigma_u.is_none()) o.kalman_sigma_u = kalman_sigma_u.cast<double>();
         const dynamics::Model& p = plant_model ? *plant_model->model : problem->model;
         py::gil_scoped_release release;
         try {
@@ -1210,6 +1213,7 @@ void bindTrack(py::module_& m) {
       py::arg("seed") = d.seed, py::arg("sense") = "x", py::arg("monte_carlo") = d.monte_carlo,
       py::arg("spread") = py::none(), py::arg("from_fit") = py::none(),
       py::arg("success_tolerance") = d.success_tolerance, py::arg("threads") = d.threads,
+      py::arg("kalman_sigma_q") = py::none(), py::arg("kalman_sigma_u") = py::none(),
       R"(`armopt track` as one call (control::track): an optimized trajectory tracked on a plant.
 
 plan: an OptimizeResult, or a problem (path, dict or JSON text, as optimize takes) with
@@ -1218,7 +1222,9 @@ problem's model. controller: "tvlqr" (designed along the reference, then the hol
 "open-loop" or "pd". rate (Hz), hold (s after T); q, r, qf: diagonals of TVLQR's / LQR's per-step
 weights (a number broadcasts; defaults 100 per angle, 1 per velocity, R = I, Qf = the hold's S);
 kp (N m/rad), kd (N m s/rad): PD gains (default 50, 10); sigma_q (rad), sigma_qd (rad/s): sensor
-noise, delay: whole periods, seed; sense: "x" (the state; "q" is not available yet);
+noise, delay: whole periods, seed; sense: "x" (the state is measured) or "q" (the angles only:
+the controller runs on a Kalman filter's estimate, kalman_sigma_q (rad, default 1e-3) and
+kalman_sigma_u (N m, default 2) its assumed angle and torque noise; sigma_qd must stay 0);
 monte_carlo: plants drawn after the nominal run from spread ({"density": s, "friction": s} or
 "density=s,friction=s"; relative; default 5 %, 20 %) or from_fit (an identify fit JSON path),
 plant i from seed + i on `threads` threads (0 = every core). Returns TrackResult: .summary is the

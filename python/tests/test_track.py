@@ -71,6 +71,9 @@ CASES = {
                        dict(controller="pd", kp=40, kd=8, sigma_q=1e-3, sigma_qd=1e-2, seed=3, delay=1)),
     "lqr_weights": (["--controller", "lqr", "--q", "50,50,50,1,1,1", "--r", "2", "--hold", "0.5", "--rate", "50"],
                     dict(controller="lqr", q=[50, 50, 50, 1, 1, 1], r=2, hold=0.5, rate=50)),
+    "sense_q_kalman": (["--sense", "q", "--noise-q", "1e-3", "--delay", "1", "--seed", "2", "--kalman-sigma-u", "1.5",
+                        "--plant", "PLANT"],
+                       dict(sense="q", sigma_q=1e-3, delay=1, seed=2, kalman_sigma_u=1.5, plant="PLANT")),
     "tvlqr_qf_plant_monte_carlo": (["--qf", "200", "--monte-carlo", "4", "--spread", "density=0.05,friction=0.1",
                                     "--threads", "2", "--seed", "5", "--plant", "PLANT"],
                                    dict(qf=200, monte_carlo=4, spread={"density": 0.05, "friction": 0.1},
@@ -136,8 +139,10 @@ def test_track_trajectory_refusals(plan):
         armopt.track_trajectory(str(problem))
     with pytest.raises(ValueError, match="trajectory: an OptimizeResult carries"):
         armopt.track_trajectory(opt, str(traj))
-    with pytest.raises(ValueError, match="sense q"):
-        armopt.track_trajectory(opt, sense="q")
+    with pytest.raises(ValueError, match="sigma_qd is the velocity sensor's noise; with sense q"):
+        armopt.track_trajectory(opt, sense="q", sigma_qd=0.01)
+    with pytest.raises(ValueError, match="kalman_sigma_q and kalman_sigma_u tune the Kalman filter of sense q"):
+        armopt.track_trajectory(opt, kalman_sigma_u=1.0)
     with pytest.raises(ValueError, match=r"q: expected 6 diagonal entries"):
         armopt.track_trajectory(opt, q=[1, 2])
     with pytest.raises(TypeError):

@@ -58,7 +58,11 @@ TEST_F(CliTrack, BadInputIsRefusedWithOneLineAndNoFile) {
   const auto before = files();
   const std::string p = "armopt track: ";
   expectFailure(track({"--controller", "lqg"}), p, {"lqg", "tvlqr, lqr, open-loop, pd or mpc"}, before);
-  expectFailure(track({"--sense", "q"}), p, {"--sense q", "not available yet"}, before);
+  expectFailure(track({"--sense", "z"}), p, {"--sense", "\"z\""}, before);
+  expectFailure(track({"--sense", "q", "--controller", "open-loop"}), p, {"--sense q", "open loop"}, before);
+  expectFailure(track({"--sense", "q", "--noise-qd", "0.01"}), p, {"--noise-qd", "--sense q"}, before);
+  expectFailure(track({"--kalman-sigma-u", "1"}), p, {"--kalman-sigma-u", "--sense q"}, before);
+  expectFailure(track({"--sense", "q", "--kalman-sigma-q", "0"}), p, {"--kalman-sigma-q", "positive"}, before);
   expectFailure(track({"--q", "1,2"}), p, {"--q"}, before);
   expectFailure(track({"--r", "0"}), p, {"--r"}, before);
   expectFailure(track({"--kp", "10"}), p, {"--kp", "--controller pd"}, before);
@@ -167,6 +171,42 @@ TEST_F(CliTrack, TheSummaryFollowsFromTheLog) {
   EXPECT_DOUBLE_EQ(s["plant"]["density1"].get<double>(), 2700.0 * 0.9);
   // The report says the same.
   EXPECT_NE(r.out.find("final error"), std::string::npos);
+}
+
+// --sense q: the controller sees the measured angles and the filter's velocities; the log's
+// qd_meas is that estimate (the angles' noise alone would not explain it), close to the truth.
+TEST_F(CliTrack, AnglesOnlySensingRunsOnTheKalmanEstimate) {
+  const auto r = track({"--plant", plantFile(1.12, 1.5), "--sense", "q", "--noise-q", "1e-3", "--delay", "1",
+                        "--seed", "4"});
+  expectSuccess(r);
+  EXPECT_NE(r.out.find("Kalman filter"), std::string::npos) << r.out;
+  const nlohmann::json s = summary();
+  EXPECT_EQ(s["sense"], "q");
+  EXPECT_DOUBLE_EQ(s["kalman"]["sigma_q"].get<double>(), 1e-3);
+  EXPECT_DOUBLE_EQ(s["kalman"]["sigma_u"].get<double>(), 2.0);
+  EXPECT_LT(s["kalman"]["hold_spectral_radius"].get<double>(), 1.0);
+  EXPECT_LE(s["final_error"].get<double>(), 0.05);
+  EXPECT_LE(s["max_tracking_error"].get<double>(), 0.5);
+  const armopt::core::Table log = armopt::core::readCsv(path("log.csv"));
+  double q_noise = 0.0, qd_error = 0.0;
+  for (int k = 1; k < log.rows(); ++k)
+    for (int i = 1; i <= 3; ++i) {
+      q_noise = std::max(q_noise, std::abs(log.values(k, log.index(indexed("q", i) + "_meas")) -
+                                           log.values(k, log.index(indexed("q", i)))));
+      qd_error = std::max(qd_error, std::abs(log.values(k, log.index(indexed("qd", i) + "_meas")) -
+                                             log.values(k, log.index(indexed("qd", i)))));
+    }
+  EXPECT_GT(q_noise, 1e-3);  // the angles are measured with their noise (401 x 3 draws reach 1 sigma)
+  EXPECT_LT(q_noise, 6e-3);
+  EXPECT_GT(qd_error, 0.0);  // an estimate, not the true velocity
+  EXPECT_LT(qd_error, 1.0);  // and a useful one (rad/s) on a swing that reaches several rad/s
+  std::printf("--sense q on the heavy corner: final %.3e, max tracking %.3e, worst velocity estimate error %.3f rad/s\n",
+              s["final_error"].get<double>(), s["max_tracking_error"].get<double>(), qd_error);
+  // The same run with the whole state measured is a different run.
+  expectSuccess(track({"--plant", plantFile(1.12, 1.5), "--noise-q", "1e-3", "--delay", "1", "--seed", "4"}, "x.csv",
+                      "x.json"));
+  EXPECT_EQ(summary("x.json")["sense"], "x");
+  EXPECT_FALSE(summary("x.json").contains("kalman"));
 }
 
 TEST_F(CliTrack, MonteCarloDoesNotDependOnThreads) {

@@ -5,6 +5,7 @@
 // definitions below interpose glibc's, as tests/nomalloc/test_no_malloc.cpp does).
 #include "armopt/control/closed_loop.hpp"
 #include "armopt/control/controller.hpp"
+#include "armopt/control/kalman.hpp"
 #include "armopt/dynamics/simulate.hpp"
 
 #include "control/su1.hpp"
@@ -136,6 +137,9 @@ TEST(TvlqrClosedLoop, ControllersAllocateNothingPerCall) {
   const auto ref = test::su1Reference();
   std::vector<std::unique_ptr<Controller>> controllers;
   controllers.push_back(makeTvlqrController(ref));
+  // --sense q: the Kalman filter's predict (the planning model's period map) and correct, then TVLQR.
+  controllers.push_back(makeKalmanController(
+      ref, dynamic_cast<const TvlqrController&>(*controllers.front()).gains(), controllers.front()->clone(), 1));
   controllers.push_back(std::make_unique<LqrController>(makeLqrController(ref)));
   controllers.push_back(std::make_unique<JointPdController>(ref, Eigen::Vector3d(1, 2, 3), Eigen::Vector3d(1, 1, 1)));
   controllers.push_back(std::make_unique<OpenLoopController>(ref));

@@ -20,7 +20,9 @@
 // The log (one row per tick, k = 0..M, M = N + hold / h): t, q.., qd.. (the true state), u.. (the
 // applied torque, held from the row to the next; at the last row the command that would follow),
 // q_ref.., qd_ref.., u_ff.. (the reference at the tick: x_f and u_hold past T), q_meas..,
-// qd_meas.. (what the controller saw). The columns are fixed by docs/formats.md ("Closed-loop log").
+// qd_meas.. (what the controller saw; for a controller that estimates the state from the angles,
+// Controller::stateEstimate, qd_meas is its velocity estimate). The columns are fixed by
+// docs/formats.md ("Closed-loop log").
 //
 // The result (docs/formats.md, "Closed-loop summary JSON"):
 //   trajectory_end_error  |q(T) - q_ref(T)|_inf (rad), q(T) from the integrator's dense output;

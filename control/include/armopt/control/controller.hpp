@@ -18,7 +18,9 @@
 //                        (control/include/armopt/control/tvlqr.hpp);
 //   JointPdController    u = u_ff,k + kp .* (q_ref,k - q) + kd .* (qd_ref,k - qd), a baseline;
 //   CallbackController   any std::function, at a given period, for C++ users;
-//   MpcController        receding-horizon re-solves of the collocation problem (mpc.hpp).
+//   MpcController        receding-horizon re-solves of the collocation problem (mpc.hpp);
+//   KalmanController     any of these run on a Kalman filter's estimate from the angles alone
+//                        (kalman.hpp).
 // None saturates: the simulator (or the motor driver) clamps to the torque bounds.
 #pragma once
 
@@ -52,6 +54,9 @@ class Controller {
   virtual bool threadSafe() const { return true; }
   // Continuous controllers: the times where u(t) has kinks (the integrator lands on them).
   virtual std::span<const double> breakpoints() const { return {}; }
+  // The state the last control() call acted on when it is not the measurement it was given (a
+  // state estimator's, kalman.hpp); null = the measurement itself. The closed-loop log records it.
+  virtual const Eigen::VectorXd* stateEstimate() const { return nullptr; }
 };
 
 // The base of the reference-tracking controllers: the reference, shared, and a deviation

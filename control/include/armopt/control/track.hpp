@@ -10,6 +10,9 @@
 //   pd         u_ff + kp (q_ref - q) + kd (qd_ref - qd);
 //   mpc        receding-horizon re-solves along it (mpc.hpp: mpc_rate, horizon, the budget), run
 //              serially in a Monte Carlo batch (Ipopt with sequential MUMPS is not thread-safe);
+// with sense = Angles the sampled controller is wrapped in a KalmanController (kalman.hpp) whose
+// filter runs along the reference's period-map Jacobians (TVLQR's, designed for it when the
+// controller is not TVLQR);
 // Q, R (and Qf) are diagonals here, one entry broadcasting, as `armopt lqr`. The closed loop is
 // simulateClosedLoop (closed_loop.hpp) on the nominal plant; with monte_carlo > 0 it is followed by
 // runMonteCarlo (monte_carlo.hpp) on plants from the spreads or from the fit file, whose centre is
@@ -20,6 +23,7 @@
 
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/control/closed_loop.hpp"
+#include "armopt/control/kalman.hpp"
 #include "armopt/control/monte_carlo.hpp"
 #include "armopt/control/mpc.hpp"
 #include "armopt/control/tvlqr.hpp"
@@ -66,8 +70,13 @@ struct TrackOptions {
   double sigma_q = 0.0, sigma_qd = 0.0;
   int delay = 0;
   std::uint64_t seed = 0;
-  // State measured by default, as the simulator's controllers expect.
+  // State measured by default, as the simulator's controllers expect. Angles: the controller runs
+  // on a Kalman filter's estimate (kalman.hpp) from the angles alone; --noise-qd is then refused
+  // (no velocity is measured), as is the open loop (it measures nothing).
   Sensing sense = Sensing::State;
+  // The filter's assumed angle noise (rad) and torque noise (N m), --sense q only; unset =
+  // KalmanOptions' 1e-3 rad and 2 N m (kalman.hpp explains them).
+  std::optional<double> kalman_sigma_q, kalman_sigma_u;
   // Plants of the Monte Carlo batch (0 = none), drawn from `spread` or, when set, `from_fit`
   // (the path of an identify fit JSON); none of them = the spread's defaults (5 %, 20 %).
   int monte_carlo = 0;
@@ -99,6 +108,9 @@ struct TrackResult {
   std::shared_ptr<const TrackingReference> reference;
   std::shared_ptr<const Tvlqr> gains;  // tvlqr only
   ClosedLoopResult nominal;            // the run on the nominal plant (LOG.csv)
+  Sensing sense = Sensing::State;
+  std::optional<KalmanOptions> kalman; // --sense q: the filter's options, as used
+  double kalman_spectral_radius = 0.0; // --sense q: max |z| of the hold's estimator poles
   std::optional<MpcStats> mpc;         // mpc: the nominal run's re-solves
   MpcOptions mpc_options;              // mpc: as used
   std::optional<MonteCarloResult> monte_carlo;
@@ -113,7 +125,7 @@ TrackResult track(const arm_optimal_control::ArmProblem& problem, const optimal_
                   const dynamics::Model& plant, const TrackOptions& options = {});
 
 // closedLoopSummaryJson of the nominal run (docs/formats.md, "Closed-loop summary JSON") plus
-// "design_seconds", "plant": {name: value}, with mpc "mpc" (mpcStatsJson), and with Monte Carlo "success_rate",
+// "design_seconds", "plant": {name: value}, "sense" ("x" or "q"; with q "kalman"), with mpc "mpc" (mpcStatsJson), and with Monte Carlo "success_rate",
 // "final_error_quantiles", "worst_plant" and "monte_carlo" (monteCarloJson's other fields, and
 // "source", "spread").
 nlohmann::json trackSummaryJson(const TrackResult& result);
