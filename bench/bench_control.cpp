@@ -143,8 +143,8 @@ std::shared_ptr<const TrackingReference> su1Reference() {
 }
 
 // The whole TVLQR design along SU-1 at 100 Hz (300 periods): the period maps with their
-// variational equations (DOPRI5, rtol 1e-11, Jet Jacobians), the hold's discrete LQR, the
-// backward Riccati recursion.
+// variational equations (extrapolation at tvlqrPeriodMapDefaults' tolerances, the arm's fused
+// right-hand side), the hold's discrete LQR, the backward Riccati recursion.
 void BM_TvlqrDesignSU1(benchmark::State& state) {
   const auto ref = su1Reference();
   Tvlqr g;
@@ -183,7 +183,8 @@ BENCHMARK(BM_ClosedLoopSecondSU1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-// ---- The same design with the period maps by DOPRI5 (the method before the extrapolation), and
+// ---- The same design with the period maps by DOPRI5 (the method before the extrapolation; at the
+// same tolerances and right-hand side), and
 // 100 Monte Carlo runs of SU-1 (monte_carlo.hpp) on 1 and 2 threads ----
 #include "armopt/control/monte_carlo.hpp"
 

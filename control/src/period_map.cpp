@@ -8,8 +8,7 @@
 #include "armopt/core/io.hpp"
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/rnea.hpp"
-
-#include <ceres/jet.h>
+#include "armopt/dynamics/rnea_derivatives.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -20,22 +19,15 @@ namespace armopt::control {
 
 // ---- ArmVariationalRhs ----
 
-namespace {
-// The lanes of DifferentiableStep's exact method: (q, qd) of a 3-link arm in one pass.
-constexpr int kLanes = 6;
-using Jet = ceres::Jet<double, kLanes>;
-}  // namespace
-
 struct ArmVariationalRhs::Workspace {
   dynamics::Data data;
-  dynamics::DataTpl<Jet> jet;  // nominal parameters as constants: no density lanes
-  Eigen::Matrix<Jet, Eigen::Dynamic, 1> xj;
+  dynamics::InverseDynamicsDerivatives derivatives;
   Eigen::MatrixXd M, L;        // mass matrix, its Cholesky factor (lower)
   Eigen::VectorXd inv_diag;    // 1 / L(i, i)
   Eigen::MatrixXd dtau;        // n x 2n: dtau_ID / d(q, qd) at qdd
   Eigen::VectorXd zero, qdd, g;
   explicit Workspace(const dynamics::Model& model)
-      : data(model), jet(model), xj(2 * model.nq()), M(model.nq(), model.nq()), L(model.nq(), model.nq()),
+      : data(model), derivatives(model), M(model.nq(), model.nq()), L(model.nq(), model.nq()),
         inv_diag(model.nq()), dtau(model.nq(), 2 * model.nq()), zero(Eigen::VectorXd::Zero(model.nq())),
         qdd(model.nq()), g(model.nq()) {}
   // g <- M^-1 g by the two triangular solves.
@@ -126,17 +118,8 @@ void ArmVariationalRhs::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, con
   w.g = u - b;
   w.solve(n);
   w.qdd = w.g;
-  // dtau_ID/d(q, qd) at the solution's qdd (a constant), kLanes columns per pass.
-  for (int c0 = 0; c0 < nx; c0 += kLanes) {
-    const int lanes = std::min(kLanes, nx - c0);
-    for (int k = 0; k < nx; ++k) {
-      w.xj[k] = Jet(z[k]);
-      if (k >= c0 && k < c0 + lanes) w.xj[k].v[k - c0] = 1.0;
-    }
-    dynamics::inverseDynamics(*model_, w.jet, w.xj.head(n), w.xj.tail(n), w.qdd);
-    for (int l = 0; l < lanes; ++l)
-      for (int r = 0; r < n; ++r) w.dtau(r, c0 + l) = w.jet.tau[r].v[l];
-  }
+  // dtau_ID/d(q, qd) at the solution's qdd (a constant).
+  w.derivatives.compute(z.head(nx), w.qdd, w.dtau);
   zdot.head(n) = qd;
   zdot.segment(n, n) = w.qdd;
   // The sensitivity columns with n known at compile time for the usual arms (unrolled loops).

@@ -8,6 +8,7 @@
 #include "armopt/dynamics/data.hpp"
 #include "armopt/dynamics/limits.hpp"
 #include "armopt/dynamics/rnea.hpp"
+#include "armopt/dynamics/rnea_derivatives.hpp"
 
 #include <ceres/jet.h>
 
@@ -125,6 +126,14 @@ void invertSpd(const Eigen::MatrixXd& M, Eigen::MatrixXd& Linv, Eigen::MatrixXd&
       Minv(i, j) = a;
       Minv(j, i) = a;
     }
+}
+
+// The Jet recursion at x = (q, qd) and constant accelerations, out of line: the exact method and
+// InverseDynamicsDerivatives share one compiled copy (inlined into each, it doubled the compile).
+[[gnu::noinline]] void jetInverseDynamics(const Model& model, DataTpl<Jet>& data, const VecX<Jet>& x,
+                                          const Eigen::Ref<const Eigen::VectorXd>& qdd) {
+  const int n = model.nq();
+  inverseDynamics(model, data, x.head(n), x.tail(n), qdd);
 }
 
 }  // namespace
@@ -273,7 +282,7 @@ void DifferentiableStep::exactContinuous(const Eigen::Ref<const Eigen::VectorXd>
       j.applyParameters(*model_);
       w.jet_parameters_current = !with_p;
     }
-    inverseDynamics(*model_, j.data, j.x.head(n), j.x.tail(n), value.tail(n));
+    jetInverseDynamics(*model_, j.data, j.x, value.tail(n));
     for (int l = 0; l < lanes; ++l) {
       const int lane = c0 + l;
       const int col = lane < nx_ ? lane : nu_ + lane;  // skip the u columns of z
@@ -453,6 +462,44 @@ void DifferentiableStep::stepJacobian(const Eigen::Ref<const Eigen::VectorXd>& x
   Phi_x = ws_->D.leftCols(nx());
   Phi_u = ws_->D.middleCols(nx(), nu());
   Phi_p = ws_->D.rightCols(np());
+}
+
+// ---- InverseDynamicsDerivatives (rnea_derivatives.hpp) ----
+
+struct InverseDynamicsDerivatives::Workspace {
+  DataTpl<Jet> data;  // nominal parameters, constants
+  VecX<Jet> x;
+  Eigen::VectorXd qdd;
+  explicit Workspace(const Model& model) : data(model), x(2 * model.nq()), qdd(model.nq()) {}
+};
+
+InverseDynamicsDerivatives::InverseDynamicsDerivatives(const Model& model)
+    : model_(&model), ws_(std::make_unique<Workspace>(model)) {
+  model.validate();
+}
+InverseDynamicsDerivatives::~InverseDynamicsDerivatives() = default;
+InverseDynamicsDerivatives::InverseDynamicsDerivatives(InverseDynamicsDerivatives&&) noexcept = default;
+InverseDynamicsDerivatives& InverseDynamicsDerivatives::operator=(InverseDynamicsDerivatives&&) noexcept = default;
+
+void InverseDynamicsDerivatives::compute(const Eigen::Ref<const Eigen::VectorXd>& x,
+                                         const Eigen::Ref<const Eigen::VectorXd>& qdd, Eigen::MatrixXd& dtau) {
+  const int n = model_->nq(), nx = 2 * n;
+  if (x.size() != nx || qdd.size() != n)
+    throw std::invalid_argument("InverseDynamicsDerivatives: x needs " + std::to_string(nx) + " entries and qdd " +
+                                std::to_string(n));
+  auto& w = *ws_;
+  if (dtau.rows() != n || dtau.cols() != nx) dtau.resize(n, nx);
+  w.qdd = qdd;
+  for (int c0 = 0; c0 < nx; c0 += DifferentiableStep::kJetLanes) {
+    const int lanes = std::min(DifferentiableStep::kJetLanes, nx - c0);
+    for (int k = 0; k < nx; ++k) {
+      w.x[k] = Jet(x[k]);
+      if (k >= c0 && k < c0 + lanes) w.x[k].v[k - c0] = 1.0;
+    }
+    jetInverseDynamics(*model_, w.data, w.x, w.qdd);
+    for (int l = 0; l < lanes; ++l)
+      for (int r = 0; r < n; ++r) dtau(r, c0 + l) = w.data.tau[r].v[l];
+  }
 }
 
 }  // namespace armopt::dynamics

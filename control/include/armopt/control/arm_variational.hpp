@@ -6,7 +6,8 @@
 // Jacobians come from the identity of the forward and the inverse dynamics (Carpentier & Mansard,
 // "Analytical derivatives of rigid body dynamics algorithms", RSS 2018): dqdd/du = M^-1 and
 // dqdd/d(q, qd) = -M^-1 dtau_ID/d(q, qd) at qdd fixed, with dtau_ID by ceres::Jet through the
-// recursive Newton-Euler algorithm, as dynamics::DifferentiableStep's exact method. What is fused:
+// recursive Newton-Euler algorithm (dynamics/rnea_derivatives.hpp: the Jet recursion compiled once
+// for dynamics::DifferentiableStep's exact method). What is fused:
 // one Cholesky factor of M(q) serves qdd, the u columns and every sensitivity column, and the
 // sensitivity products use the structure of f (the qd rows of F_x are [0 I]), so no F_x is formed:
 //   dPhi_top = Phi_bottom,   dPhi_bottom = M^-1 (E_u - dtau_ID/dx Phi),
