@@ -5,6 +5,7 @@
 # Knows nothing about arms, so the generic optimal_control core can use it too.
 add_library(armopt_core
   src/io.cpp
+  src/joint_log.cpp
   src/integrators.cpp
   src/json_reader.cpp
 )

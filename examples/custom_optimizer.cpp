@@ -17,6 +17,7 @@
 // the RK4 grid's answer is from the accurate adaptive integrator; writes the trajectory (default
 // custom_optimizer.csv: t, q, qd, u on the RK4 grid) for `armopt plot --traj ... --out DIR`.
 #include "armopt/core/io.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
 #include "armopt/dynamics/step.hpp"
@@ -188,14 +189,17 @@ int main(int argc, char** argv) {
 
     // 4. The trajectory on the RK4 grid, for `armopt plot`.
     const int rows = static_cast<int>(states.cols());
-    Eigen::MatrixXd table(rows, 1 + 3 * 3);
+    armopt::core::JointLog trajectory;
+    trajectory.t.resize(rows);
+    for (Eigen::MatrixXd* m : {&trajectory.q, &trajectory.qd, &trajectory.u}) m->resize(rows, 3);
     for (int k = 0; k < rows; ++k) {
       const int s = std::min(k / kStepsPerSegment, kSegments - 1);
-      table(k, 0) = k * shooting.h();
-      table.row(k).segment(1, 6) = states.col(k).transpose();
-      table.row(k).segment(7, 3) = Eigen::Map<const Eigen::RowVector3d>(u.data() + 3 * s);
+      trajectory.t(k) = k * shooting.h();
+      trajectory.q.row(k) = states.col(k).head(3).transpose();
+      trajectory.qd.row(k) = states.col(k).tail(3).transpose();
+      trajectory.u.row(k) = Eigen::Map<const Eigen::RowVector3d>(u.data() + 3 * s);
     }
-    armopt::core::writeCsv(out, {"t", "q1", "q2", "q3", "qd1", "qd2", "qd3", "u1", "u2", "u3"}, table);
+    armopt::core::writeCsv(out, trajectory.toTable(out));
     std::printf("  trajectory written to %s (armopt plot --traj %s --out DIR draws it)\n", out.c_str(), out.c_str());
 
     const bool ok = result > 0 && miss < 1e-6 && gradient_error < 1e-6;

@@ -255,42 +255,18 @@ ClosedLoopResult simulateClosedLoop(const dynamics::Model& plant, const Tracking
   return Run(plant, reference, controller, options).run();
 }
 
-std::vector<std::string> ClosedLoopLog::columnNames() const {
-  const int n = static_cast<int>(q.cols());
-  std::vector<std::string> c{"t"};
-  const auto add = [&](const char* prefix, const char* suffix) {
-    for (int i = 1; i <= n; ++i) {
-      std::string s(prefix);
-      s += std::to_string(i);
-      s += suffix;
-      c.push_back(std::move(s));
-    }
-  };
-  add("q", "");
-  add("qd", "");
-  add("u", "");
-  add("q", "_ref");
-  add("qd", "_ref");
-  add("u", "_ff");
-  add("q", "_meas");
-  add("qd", "_meas");
-  return c;
-}
-
-Eigen::MatrixXd ClosedLoopLog::matrix() const {
-  const Eigen::Index n = q.cols();
-  Eigen::MatrixXd m(t.size(), 1 + 8 * n);
-  m.col(0) = t;
-  Eigen::Index c = 1;
-  for (const Eigen::MatrixXd* b : {&q, &qd, &u, &q_ref, &qd_ref, &u_ff, &q_meas, &qd_meas}) {
-    m.middleCols(c, n) = *b;
-    c += n;
-  }
-  return m;
+core::Table closedLoopTable(const ClosedLoopLog& log) {
+  core::Table table = log.toTable("closed loop");
+  core::appendColumns(table, "q", log.q_ref, "_ref");
+  core::appendColumns(table, "qd", log.qd_ref, "_ref");
+  core::appendColumns(table, "u", log.u_ff, "_ff");
+  core::appendColumns(table, "q", log.q_meas, "_meas");
+  core::appendColumns(table, "qd", log.qd_meas, "_meas");
+  return table;
 }
 
 void writeClosedLoopLog(const std::string& path, const ClosedLoopLog& log) {
-  core::writeCsv(path, log.columnNames(), log.matrix());
+  core::writeCsv(path, closedLoopTable(log));
 }
 
 nlohmann::json closedLoopSummaryJson(const ClosedLoopResult& r) {
@@ -317,7 +293,7 @@ nlohmann::json closedLoopSummaryJson(const ClosedLoopResult& r) {
   j["sigma_q"] = r.sigma_q;
   j["sigma_qd"] = r.sigma_qd;
   j["seed"] = r.seed;
-  j["ticks"] = r.log.rows();
+  j["ticks"] = r.log.samples();
   j["evaluations"] = r.evaluations;
   j["seconds"] = r.seconds;
   return j;

@@ -338,7 +338,7 @@ std::string trackReport(const TrackResult& r) {
   std::ostringstream s;
   char line[256];
   std::snprintf(line, sizeof line, "%s at %g Hz, %d ticks (trajectory %.3f s, hold %.3f s), design %.1f ms\n",
-                c.controller.c_str(), 1.0 / c.period, c.log.rows(), c.duration, c.hold, r.design_seconds * 1e3);
+                c.controller.c_str(), 1.0 / c.period, c.log.samples(), c.duration, c.hold, r.design_seconds * 1e3);
   s << line;
   if (c.sigma_q > 0.0 || c.sigma_qd > 0.0 || c.delay > 0) {
     std::snprintf(line, sizeof line, "sensor noise sigma_q %g rad, sigma_qd %g rad/s, delay %d periods, seed %llu\n",

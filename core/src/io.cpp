@@ -277,6 +277,8 @@ void writeCsv(const std::string& path, const std::vector<std::string>& names, co
   writeFileAtomically(path, toCsv(names, values));
 }
 
+void writeCsv(const std::string& path, const Table& table) { writeCsv(path, table.names, table.values); }
+
 void writeFileAtomically(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
   const fs::path target(path);

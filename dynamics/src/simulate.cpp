@@ -13,6 +13,7 @@
 
 namespace armopt::dynamics {
 
+using core::columnName;
 using core::Dopri5;
 using core::Dopri5Options;
 using core::formatNumber;
@@ -20,17 +21,6 @@ using core::requireIncreasing;
 using core::RungeKutta4;
 using core::Table;
 using core::writeCsv;
-
-namespace {
-
-// "u" + "3" -> "u3" (appending avoids GCC 12's false -Wrestrict on const char* + std::string).
-std::string columnName(const char* prefix, int index) {
-  std::string name(prefix);
-  name += std::to_string(index);
-  return name;
-}
-
-}  // namespace
 
 // ---------------------------------------------------------------------------------------------
 // Input
@@ -92,34 +82,8 @@ int Input::rowAt(double t) const {
 // ---------------------------------------------------------------------------------------------
 // Log
 
-std::vector<std::string> SimulationLog::columnNames() const {
-  const int n = joints();
-  std::vector<std::string> names{"t"};
-  for (const char* p : {"q", "qd", "u"})
-    for (int i = 1; i <= n; ++i) names.push_back(columnName(p, i));
-  return names;
-}
-
-Eigen::MatrixXd SimulationLog::matrix() const {
-  const int n = joints();
-  Eigen::MatrixXd m(t.size(), 1 + 3 * n);
-  m.col(0) = t;
-  m.middleCols(1, n) = q;
-  m.middleCols(1 + n, n) = qd;
-  m.middleCols(1 + 2 * n, n) = u;
-  return m;
-}
-
-Table SimulationLog::toTable() const {
-  Table table;
-  table.source = "simulation";
-  table.names = columnNames();
-  table.values = matrix();
-  return table;
-}
-
 void writeSimulationLog(const std::string& path, const SimulationLog& log) {
-  writeCsv(path, log.columnNames(), log.matrix());
+  writeCsv(path, log.toTable("simulation"));
 }
 
 Eigen::VectorXd sampleTimes(double duration, double rate_hz) {

@@ -13,6 +13,7 @@
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/arm_optimal_control/trajectory_file.hpp"
 #include "armopt/core/io.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/core/json_reader.hpp"
 #include "armopt/dynamics/simulate.hpp"
 #include "armopt/identification/estimator.hpp"
@@ -92,18 +93,15 @@ ai::Log logArgument(py::handle log, int n, py::handle columns) {
   };
   if (get("t").is_none() || get("q").is_none() || get("u").is_none())
     throw py::type_error("log: expected a CSV path, a SimulationLog, or a dict/object with t, q, u (and qd) arrays");
-  ai::Log l;
-  l.source = "log";
+  // Checked as a file's table would be (sizes, at least two rows, increasing finite times, the span).
+  core::JointLog l;
   const Vec t(get("t"), "log.t");
   l.t = t.vector();
   l.q = Mat(get("q"), "log.q", t.size(), n).matrix();
   l.u = Mat(get("u"), "log.u", t.size(), n).matrix();
   if (!get("qd").is_none()) l.qd = Mat(get("qd"), "log.qd", t.size(), n).matrix();
   else l.qd.resize(t.size(), 0);
-  if (l.samples() < 2) throw py::value_error("log: needs at least two samples");
-  for (int k = 1; k < l.samples(); ++k)
-    if (!(l.t[k] > l.t[k - 1])) throw py::value_error("log.t: times must increase strictly (row " + std::to_string(k) + ")");
-  return l;
+  return ai::logFromTable(l.toTable("log"), n);
 }
 
 // A --fit list: "densities,friction" or a list of the same names.
@@ -355,11 +353,7 @@ void bindExcitation(py::module_& m) {
           "to_csv",
           [](const ai::ExcitationResult& e, py::object path) {
             std::vector<std::string> names{"t"};
-            for (int i = 1; i <= e.u.cols(); ++i) {
-              std::string name = "u";  // appended, not "u" + ...: GCC 12 warns falsely (-Wrestrict) on that
-              name += std::to_string(i);
-              names.push_back(std::move(name));
-            }
+            core::appendColumnNames(names, "u", static_cast<int>(e.u.cols()));
             Eigen::MatrixXd table(e.t.size(), 1 + e.u.cols());
             table << e.t, e.u;
             core::writeCsv(pathArgument(path, "path"), names, table);

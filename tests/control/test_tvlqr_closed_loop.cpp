@@ -128,7 +128,9 @@ TEST(TvlqrClosedLoop, OtherControllersAndTheSummary) {
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["final_error"].get<double>(), a.final_error);
   const armopt::core::Table t = armopt::core::readCsv(dir + "/log.csv");
-  EXPECT_EQ(t.names, a.log.columnNames());
+  const armopt::core::Table written = closedLoopTable(a.log);
+  EXPECT_EQ(t.names, written.names);
+  EXPECT_EQ((t.values - written.values).cwiseAbs().maxCoeff(), 0.0);  // 17 digits: an exact round trip
   EXPECT_EQ(t.names[10], "q1_ref");
   EXPECT_EQ(t.rows(), 401);
 }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "armopt/core/io.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/core/json.hpp"
 #include "armopt/core/json_reader.hpp"
 
@@ -19,35 +20,28 @@ void writeTrajectory(const std::string& path, const oc::Trajectory& tr, int n) {
   const Eigen::Index K = tr.t.size();
   if (tr.x.rows() != 2 * n || tr.u.rows() != n || tr.x.cols() != K || tr.u.cols() != K)
     throw std::invalid_argument("writeTrajectory: sizes do not match " + std::to_string(n) + " joints");
-  std::vector<std::string> names{"t"};
-  for (const char* prefix : {"q", "qd", "u"})
-    for (int i = 1; i <= n; ++i) names.push_back(prefix + std::to_string(i));
-  names.push_back("node");
-  Eigen::MatrixXd v(K, 3 * n + 2);
-  v.col(0) = tr.t;
-  v.middleCols(1, 2 * n) = tr.x.transpose();
-  v.middleCols(1 + 2 * n, n) = tr.u.transpose();
-  for (Eigen::Index j = 0; j < K; ++j)
-    v(j, 3 * n + 1) = j < static_cast<Eigen::Index>(tr.node.size()) ? tr.node[static_cast<std::size_t>(j)] : 0;
-  core::writeCsv(path, names, v);
+  core::JointLog log;
+  log.t = tr.t;
+  log.q = tr.x.topRows(n).transpose();
+  log.qd = tr.x.bottomRows(n).transpose();
+  log.u = tr.u.transpose();
+  core::Table table = log.toTable(path);
+  Eigen::VectorXd node = Eigen::VectorXd::Zero(K);
+  for (Eigen::Index j = 0; j < K && j < static_cast<Eigen::Index>(tr.node.size()); ++j)
+    node(j) = tr.node[static_cast<std::size_t>(j)];
+  core::appendColumn(table, "node", node);
+  core::writeCsv(path, table);
 }
 
 oc::Trajectory readTrajectory(const std::string& path, int n, const core::CsvOptions& options) {
   const core::Table table = core::readCsv(path, options);
-  std::string extra_column = "q";  // appended, not "q" + ...: GCC 12 warns falsely (-Wrestrict) on that
-  extra_column += std::to_string(n + 1);
-  if (table.has(extra_column))
-    throw std::invalid_argument(path + ": has a column " + extra_column + " but the model has " +
-                                std::to_string(n) + " joints (is it the trajectory of another model?)");
-  if (table.rows() < 2)
-    throw std::invalid_argument(path + ": a trajectory needs at least two rows, has " + std::to_string(table.rows()));
-  core::requireIncreasing(table, "t");
+  const core::JointLog log = core::JointLog::fromTable(table, n, core::JointLog::Velocities::Required, "trajectory");
   oc::Trajectory tr;
-  tr.t = table.column("t");
-  tr.x.resize(2 * n, table.rows());
-  tr.x.topRows(n) = table.columns("q", n).transpose();
-  tr.x.bottomRows(n) = table.columns("qd", n).transpose();
-  tr.u = table.columns("u", n).transpose();
+  tr.t = log.t;
+  tr.x.resize(2 * n, log.samples());
+  tr.x.topRows(n) = log.q.transpose();
+  tr.x.bottomRows(n) = log.qd.transpose();
+  tr.u = log.u.transpose();
   if (table.has("node")) {
     const Eigen::VectorXd node = table.column("node");
     for (Eigen::Index j = 0; j < node.size(); ++j) {

@@ -39,6 +39,7 @@
 #include "armopt/control/controller.hpp"
 #include "armopt/control/reference.hpp"
 #include "armopt/core/integrators.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/dynamics/model.hpp"
 
 #include <Eigen/Core>
@@ -83,14 +84,10 @@ struct ClosedLoopOptions {
   int load_samples_per_period = 4;
 };
 
-struct ClosedLoopLog {
-  Eigen::VectorXd t;                                        // tick times (s)
-  Eigen::MatrixXd q, qd, u, q_ref, qd_ref, u_ff, q_meas, qd_meas;  // ticks x joints
-
-  int rows() const { return static_cast<int>(t.size()); }
-  // t, q1..qn, qd1..qdn, u1..un, q1_ref.., qd1_ref.., u1_ff.., q1_meas.., qd1_meas..
-  std::vector<std::string> columnNames() const;
-  Eigen::MatrixXd matrix() const;  // in that column order
+// One row per tick: the plant's true state and the torque applied (core::JointLog), and what the
+// controller aimed at and measured.
+struct ClosedLoopLog : core::JointLog {
+  Eigen::MatrixXd q_ref, qd_ref, u_ff, q_meas, qd_meas;  // ticks x joints
 };
 
 struct ClosedLoopResult {
@@ -125,7 +122,10 @@ struct ClosedLoopResult {
 ClosedLoopResult simulateClosedLoop(const dynamics::Model& plant, const TrackingReference& reference,
                                     Controller& controller, const ClosedLoopOptions& options = {});
 
-// The log as CSV (17 significant digits), whole or not at all.
+// Every column of the log: t, q1..qn, qd1..qdn, u1..un (JointLog's), then q1_ref.., qd1_ref..,
+// u1_ff.., q1_meas.., qd1_meas.. (docs/formats.md, "Closed-loop log").
+core::Table closedLoopTable(const ClosedLoopLog& log);
+// The log as CSV (closedLoopTable; 17 significant digits), whole or not at all.
 void writeClosedLoopLog(const std::string& path, const ClosedLoopLog& log);
 // The summary: every scalar of the result, the peaks and limits, the run's settings.
 nlohmann::json closedLoopSummaryJson(const ClosedLoopResult& result);

@@ -72,6 +72,7 @@ std::string toCsv(const std::vector<std::string>& names, const Eigen::MatrixXd& 
 // Writes the CSV whole, or not at all (temporary file, then rename).
 void writeCsv(const std::string& path, const std::vector<std::string>& names,
               const Eigen::MatrixXd& values);
+void writeCsv(const std::string& path, const Table& table);  // its names and values
 
 // Writes `content` to a temporary file beside `path`, then renames it over `path`, so a reader
 // never sees a half-written file and a failure leaves no file behind.

@@ -4,6 +4,7 @@
 
 #include "armopt/core/integrators.hpp"
 #include "armopt/core/io.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/dynamics/model.hpp"
 
 #include <Eigen/Core>
@@ -99,20 +100,10 @@ struct SimulateOptions {
   std::uint64_t seed = 0;
 };
 
-// A recorded run: one row per sample.
-struct SimulationLog {
-  Eigen::VectorXd t;   // sample times (s)
-  Eigen::MatrixXd q;   // samples x n (rad)
-  Eigen::MatrixXd qd;  // samples x n (rad/s)
-  Eigen::MatrixXd u;   // samples x n (N m): the input in force at each sample time
+// A recorded run: one row per sample (t, q, qd, u: core::JointLog, with qd always recorded; u is
+// the input in force at each sample time), and the integrator's statistics.
+struct SimulationLog : core::JointLog {
   core::IntegratorStats stats;  // of the integration
-
-  int samples() const { return static_cast<int>(t.size()); }
-  int joints() const { return static_cast<int>(q.cols()); }
-  // Columns t, q1..qn, qd1..qdn, u1..un.
-  std::vector<std::string> columnNames() const;
-  Eigen::MatrixXd matrix() const;  // the values in that column order
-  core::Table toTable() const;
 };
 
 // Sample times of a run of `duration` at `rate_hz`: t_k = k / rate_hz for k = 0 .. count - 1 with

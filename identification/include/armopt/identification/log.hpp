@@ -7,6 +7,7 @@
 #pragma once
 
 #include "armopt/core/io.hpp"
+#include "armopt/core/joint_log.hpp"
 #include "armopt/dynamics/simulate.hpp"
 
 #include <Eigen/Core>
@@ -16,17 +17,12 @@
 
 namespace armopt::identification {
 
-struct Log {
+// The common columns (core::JointLog: t, q, u and, when recorded, qd; u at row k is held on
+// [t_k, t_(k+1))), where they came from, and the file line of each row.
+struct Log : core::JointLog {
   std::string source = "log";  // file name, for messages
-  Eigen::VectorXd t;           // samples (s), strictly increasing
-  Eigen::MatrixXd q;           // samples x n (rad)
-  Eigen::MatrixXd qd;          // samples x n (rad/s), or samples x 0 when the log has no velocities
-  Eigen::MatrixXd u;           // samples x n (N m): u at row k is held on [t_k, t_(k+1))
   std::vector<int> lines;      // file line (1-based) of each row, when read from a file
 
-  int samples() const { return static_cast<int>(t.size()); }
-  int joints() const { return static_cast<int>(q.cols()); }
-  bool hasVelocities() const { return qd.cols() > 0; }
   int lineOf(int row) const { return row < static_cast<int>(lines.size()) ? lines[row] : row + 2; }
   double duration() const { return t.size() ? t[t.size() - 1] - t[0] : 0.0; }
 };
