@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "arm_optimal_control/helpers.hpp"
 #include "armopt/arm_optimal_control.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/data.hpp"
@@ -25,7 +26,7 @@ namespace ad = armopt::dynamics;
 using armopt::arm_optimal_control::ArmDynamics;
 using armopt::arm_optimal_control::JointLoadConstraint;
 
-ad::Model arm3() { return ad::loadModel(std::string(ARMOPT_SOURCE_DIR) + "/examples/models/arm3.json"); }
+using armopt::arm_optimal_control::test::arm3;
 
 // A 5-link arm with a skew axis and pins off the joint location: beyond the exact-Hessian path.
 ad::Model arm5() {

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "arm_optimal_control/helpers.hpp"
 #include "armopt/arm_optimal_control.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/simulate.hpp"
@@ -23,7 +24,7 @@ namespace ad = armopt::dynamics;
 namespace oc = armopt::optimal_control;
 using armopt::arm_optimal_control::ArmDynamics;
 
-ad::Model arm3() { return ad::loadModel(std::string(ARMOPT_SOURCE_DIR) + "/examples/models/arm3.json"); }
+using armopt::arm_optimal_control::test::arm3;
 
 oc::Problem freeProblem(double T) {
   oc::Problem p;

@@ -32,6 +32,7 @@
 
 #include <gtest/gtest.h>
 
+#include "arm_optimal_control/helpers.hpp"
 #include "armopt/arm_optimal_control.hpp"
 #include "armopt/arm_optimal_control/problem_file.hpp"
 
@@ -39,9 +40,7 @@ namespace {
 
 using namespace armopt::arm_optimal_control;
 
-std::string problemPath(const std::string& name) {
-  return std::string(ARMOPT_SOURCE_DIR) + "/examples/problems/" + name + ".json";
-}
+using armopt::arm_optimal_control::test::problemPath;
 
 void print(const std::string& what, const OptimizeReport& r) {
   std::printf("%s: %s, J = %.10f, %d iterations, %d intervals, local error %.3g, resimulation %.3g, %.3f s\n",

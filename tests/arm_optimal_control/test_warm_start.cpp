@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "arm_optimal_control/helpers.hpp"
 #include "armopt/arm_optimal_control.hpp"
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/optimal_control/mesh_refinement.hpp"
@@ -22,11 +23,9 @@ namespace {
 using namespace armopt::arm_optimal_control;
 namespace fs = std::filesystem;
 
-std::string problemPath(const std::string& name) {
-  return std::string(ARMOPT_SOURCE_DIR) + "/examples/problems/" + name + ".json";
-}
+using armopt::arm_optimal_control::test::problemPath;
 
-void print(const std::string& what, const OptimizeReport& r) {
+void printSolve(const std::string& what, const OptimizeReport& r) {
   std::printf("%s: %s, J = %.12f, %d iterations, %d intervals, %.3f s (functions %.3f s); %s\n", what.c_str(),
               r.result.status.c_str(), r.result.cost, r.iterations, r.intervals, r.solve_seconds, r.function_seconds,
               r.warm_start_note.c_str());
@@ -77,8 +76,8 @@ TEST_F(WarmStartFile, SwingUpFromItsOptimumWithAndWithoutMultipliers) {
   ArmProblem q = p;
   q.initial_guess.file = file;
   const OptimizeReport dual = optimize(q);
-  print("SU-1 cold", cold);
-  print("SU-1 primal-dual warm start from its optimum", dual);
+  printSolve("SU-1 cold", cold);
+  printSolve("SU-1 primal-dual warm start from its optimum", dual);
   ASSERT_TRUE(dual.result.success);
   EXPECT_TRUE(dual.dual_warm_start) << dual.warm_start_note;
   EXPECT_LE(dual.iterations, 5);
@@ -88,7 +87,7 @@ TEST_F(WarmStartFile, SwingUpFromItsOptimumWithAndWithoutMultipliers) {
   // Primal only (no duals file): the on-mesh warm settings keep it at the optimum too.
   fs::remove(dualsPathFor(file));
   const OptimizeReport primal = optimize(q);
-  print("SU-1 primal warm start from its optimum", primal);
+  printSolve("SU-1 primal warm start from its optimum", primal);
   ASSERT_TRUE(primal.result.success);
   EXPECT_FALSE(primal.dual_warm_start);
   EXPECT_NE(primal.warm_start_note.find("no saved multipliers"), std::string::npos) << primal.warm_start_note;
@@ -108,7 +107,7 @@ TEST_F(WarmStartFile, MultipliersThatDoNotFitAreNotUsed) {
   q.transcription.intervals = 25;
   q.initial_guess.file = f20;
   const OptimizeReport other = optimize(q);
-  print("MT-1 N=25 from the N=20 files", other);
+  printSolve("MT-1 N=25 from the N=20 files", other);
   ASSERT_TRUE(other.result.success);
   EXPECT_FALSE(other.dual_warm_start);
   EXPECT_NE(other.warm_start_note.find("20 intervals"), std::string::npos) << other.warm_start_note;
@@ -147,8 +146,8 @@ TEST_F(WarmStartFile, ARefinedSolutionRestartsOnItsOwnMesh) {
   ArmProblem q = p;
   q.initial_guess.file = save(refined, "refined.csv");
   const OptimizeReport warm = optimize(q);
-  print("MT-1 refined from 12 intervals to 2e-5", refined);
-  print("MT-1 warm start from the refined files", warm);
+  printSolve("MT-1 refined from 12 intervals to 2e-5", refined);
+  printSolve("MT-1 warm start from the refined files", warm);
   ASSERT_TRUE(warm.result.success);
   EXPECT_TRUE(warm.dual_warm_start) << warm.warm_start_note;
   EXPECT_EQ(warm.intervals, refined.intervals);

@@ -17,7 +17,7 @@ using namespace armopt::cli_test;
 namespace ad = armopt::dynamics;
 using nlohmann::json;
 
-const std::string kX0 = "0.1,-1.2,0.4,0,0.3,-0.2";
+const std::string kIdentifyX0 = "0.1,-1.2,0.4,0,0.3,-0.2";
 const std::vector<double> kTruth{2970.0, 2430.0, 2970.0, 0.35};
 
 class CliIdentify : public CliTest {
@@ -50,7 +50,7 @@ class CliIdentify : public CliTest {
   }
   // armopt simulate: the log an experiment would record.
   void simulateLog(const std::string& out, double duration, const std::string& noise_q, const std::string& noise_qd,
-                   const std::string& model = "true.json", const std::string& x0 = kX0) const {
+                   const std::string& model = "true.json", const std::string& x0 = kIdentifyX0) const {
     const auto r = run(args({"simulate", "--model", model, "--x0", x0, "--inputs", "U.csv", "--duration",
                              std::to_string(duration), "--rate", "100", "--rtol", "1e-12", "--noise-q", noise_q,
                              "--noise-qd", noise_qd, "--seed", "7", "--out", out}));
@@ -86,7 +86,7 @@ TEST_F(CliIdentify, RoundTripRecoversTheTruthWithItsStandardErrors) {
     EXPECT_LT(std::abs(value[j] - kTruth[j]), 4.0 * std[j]) << j;
   }
   ASSERT_EQ(fit["initial_state"].size(), 6u);
-  const Eigen::VectorXd x0 = armopt::core::parseNumberList(kX0, "x0");
+  const Eigen::VectorXd x0 = armopt::core::parseNumberList(kIdentifyX0, "x0");
   for (int i = 0; i < 6; ++i) EXPECT_LT(std::abs(fit["initial_state"][i].get<double>() - x0[i]), 1e-2);
   const Eigen::MatrixXd C = jsonMatrix(fit["correlation"]);
   ASSERT_EQ(C.rows(), 4);

@@ -1,10 +1,14 @@
-// Shared by the control tests: seeded random matrices and a relative difference.
+// Shared by the control tests: seeded random matrices, a relative difference, a short number for
+// messages and the message of an expected std::invalid_argument.
 #pragma once
 
 #include <Eigen/Core>
 
 #include <algorithm>
+#include <cstdio>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 namespace armopt::control::test {
 
@@ -18,6 +22,24 @@ inline Eigen::MatrixXd gaussian(int rows, int cols, std::mt19937& rng) {
 
 inline double relative(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
   return (a - b).norm() / std::max(b.norm(), 1e-300);
+}
+
+// v in %.3g.
+inline std::string scientific(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.3g", v);
+  return buffer;
+}
+
+// What fn throws as std::invalid_argument, or "(nothing thrown)".
+template <class Fn>
+std::string thrownMessage(Fn&& fn) {
+  try {
+    fn();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "(nothing thrown)";
 }
 
 }  // namespace armopt::control::test

@@ -28,23 +28,9 @@ namespace {
 using dynamics::Model;
 
 using armopt::control::test::gaussian;
+using armopt::control::test::scientific;
+using armopt::control::test::thrownMessage;
 using armopt::control::test::relative;
-
-std::string scientific(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.3g", v);
-  return buffer;
-}
-
-template <class Fn>
-std::string thrownMessage(Fn&& fn) {
-  try {
-    fn();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(nothing thrown)";
-}
 
 // The default arm upright: joint 2 turned +90 degrees lifts link 2 (and link 3 in line) above it.
 Eigen::VectorXd upright() {

@@ -30,6 +30,8 @@ namespace armopt::control {
 namespace {
 
 using armopt::control::test::gaussian;
+using armopt::control::test::scientific;
+using armopt::control::test::thrownMessage;
 using armopt::control::test::relative;
 
 CareOptions care(CareMethod method) {
@@ -71,16 +73,6 @@ template <class F>
 Eigen::MatrixXd symmetricFunction(const Eigen::MatrixXd& M, F f) {
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(M);
   return es.eigenvectors() * es.eigenvalues().unaryExpr(f).asDiagonal() * es.eigenvectors().transpose();
-}
-
-template <class Fn>
-std::string thrownMessage(Fn&& fn) {
-  try {
-    fn();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(nothing thrown)";
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -202,12 +194,6 @@ RandomProblem randomProblem(int n, int m, int p, std::mt19937& rng) {
   const Eigen::MatrixXd W = gaussian(m, m, rng);
   P.R = W * W.transpose() + 0.1 * Eigen::MatrixXd::Identity(m, m);
   return P;
-}
-
-std::string scientific(double v) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.3g", v);
-  return buffer;
 }
 
 TEST(Care, RandomSystemsResidualAndSecondMethod) {

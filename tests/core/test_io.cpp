@@ -44,7 +44,7 @@ class TempDir {
   fs::path path_;
 };
 
-Table parse(const std::string& text, const std::string& source = "tab.csv") {
+Table parseTable(const std::string& text, const std::string& source = "tab.csv") {
   std::istringstream in(text);
   return parseCsv(in, source);
 }
@@ -65,11 +65,11 @@ void expectRefused(const std::function<void()>& f, const std::vector<std::string
 void expectRefusedAt(const std::string& text, int line, const std::vector<std::string>& more, const std::string& what) {
   std::vector<std::string> has = {"tab.csv:" + std::to_string(line) + ":"};
   has.insert(has.end(), more.begin(), more.end());
-  expectRefused([&] { parse(text); }, has, what);
+  expectRefused([&] { parseTable(text); }, has, what);
 }
 
 TEST(Io, ColumnsAreFoundByNameInAnyOrder) {
-  const Table t = parse("u1, q2 ,junk,t,q1\n1,2,3,0,5\n\n6,7,8,0.5,10\r\n");
+  const Table t = parseTable("u1, q2 ,junk,t,q1\n1,2,3,0,5\n\n6,7,8,0.5,10\r\n");
   EXPECT_EQ(t.rows(), 2);
   EXPECT_EQ(t.names, (std::vector<std::string>{"u1", "q2", "junk", "t", "q1"}));  // trimmed
   EXPECT_EQ(t.column("t"), Eigen::Vector2d(0, 0.5));
@@ -85,16 +85,16 @@ TEST(Io, ColumnsAreFoundByNameInAnyOrder) {
   EXPECT_EQ(t.lineOf(0), 2);
   EXPECT_EQ(t.lineOf(1), 4);
   // The same table with its columns in another order reads the same.
-  const Table u = parse("q1,t,q2,u1\n5,0,2,1\n10,0.5,7,6\n");
+  const Table u = parseTable("q1,t,q2,u1\n5,0,2,1\n10,0.5,7,6\n");
   EXPECT_EQ(u.columns("q", 2), q);
   EXPECT_EQ(u.column("u1"), t.column("u1"));
   // Number forms: signs, exponents, leading '+'.
-  const Table v = parse("a,b,c,d\n+1.5,-2e-3,1E+2,.25\n");
+  const Table v = parseTable("a,b,c,d\n+1.5,-2e-3,1E+2,.25\n");
   EXPECT_EQ(v.values.row(0), Eigen::RowVector4d(1.5, -2e-3, 100, 0.25));
 }
 
 TEST(Io, MissingColumnIsNamed) {
-  const Table t = parse("t,q1\n0,1\n");
+  const Table t = parseTable("t,q1\n0,1\n");
   expectRefused([&] { t.column("qd1"); }, {"tab.csv", "qd1", "missing"}, "missing column");
   expectRefused([&] { t.columns("q", 2); }, {"q2"}, "missing q2");
 }
@@ -123,22 +123,22 @@ TEST(Io, BadTablesAreRefusedWithTheLineNumber) {
   expectRefusedAt("t,q1,t\n0,1,2\n", 1, {"'t'", "twice"}, "duplicate column");
   expectRefusedAt("\n\nt,q1,q1\n0,1,2\n", 3, {"q1", "twice"}, "duplicate after blank lines");
   expectRefusedAt("t,,q1\n0,1,2\n", 1, {"empty column name"}, "empty name");
-  expectRefused([] { parse("t,q1\n"); }, {"tab.csv", "no data rows", "line 1"}, "header only");
-  expectRefused([] { parse("t,q1\n\n\n"); }, {"tab.csv", "no data rows"}, "header and blank lines");
-  expectRefused([] { parse(""); }, {"tab.csv", "empty"}, "empty input");
-  expectRefused([] { parse("\n \n"); }, {"tab.csv", "empty"}, "blank input");
+  expectRefused([] { parseTable("t,q1\n"); }, {"tab.csv", "no data rows", "line 1"}, "header only");
+  expectRefused([] { parseTable("t,q1\n\n\n"); }, {"tab.csv", "no data rows"}, "header and blank lines");
+  expectRefused([] { parseTable(""); }, {"tab.csv", "empty"}, "empty input");
+  expectRefused([] { parseTable("\n \n"); }, {"tab.csv", "empty"}, "blank input");
 }
 
 TEST(Io, TimesMustIncrease) {
-  EXPECT_NO_THROW(requireIncreasing(parse("t,q1\n0,1\n0.1,2\n0.3,3\n"), "t"));
+  EXPECT_NO_THROW(requireIncreasing(parseTable("t,q1\n0,1\n0.1,2\n0.3,3\n"), "t"));
   // Equal times: refused at the second of them, naming the line and the column.
-  expectRefused([] { requireIncreasing(parse("t,q1\n0,1\n0.1,2\n0.1,3\n"), "t"); }, {"tab.csv:4:", "'t'", "increase"},
+  expectRefused([] { requireIncreasing(parseTable("t,q1\n0,1\n0.1,2\n0.1,3\n"), "t"); }, {"tab.csv:4:", "'t'", "increase"},
                 "repeated time");
   // Decreasing, after blank lines: the line is the file's, not the row's index.
-  expectRefused([] { requireIncreasing(parse("t,q1\n0,1\n\n0.5,2\n\n0.2,3\n"), "t"); }, {"tab.csv:6:"}, "decreasing");
-  expectRefused([] { requireIncreasing(parse("q1\n0\n"), "t"); }, {"t", "missing"}, "no time column");
+  expectRefused([] { requireIncreasing(parseTable("t,q1\n0,1\n\n0.5,2\n\n0.2,3\n"), "t"); }, {"tab.csv:6:"}, "decreasing");
+  expectRefused([] { requireIncreasing(parseTable("q1\n0\n"), "t"); }, {"t", "missing"}, "no time column");
   // A single row increases trivially.
-  EXPECT_NO_THROW(requireIncreasing(parse("t\n5\n"), "t"));
+  EXPECT_NO_THROW(requireIncreasing(parseTable("t\n5\n"), "t"));
 }
 
 // Finite doubles of every kind: random bit patterns (all exponents, subnormals included), signed
@@ -221,7 +221,7 @@ TEST(Io, ReadCsvMissingFileNamesIt) {
 
 // A lab's file: comment lines, units in the header, its own column names, other line endings.
 TEST(Io, LabFilesCommentsUnitsAndColumnNames) {
-  const Table a = parse("# logged by rig 3\n# t in ms\ntime [ms],q1 [deg],qd1 [deg/s],tau1 [N m],temp [C]\n"
+  const Table a = parseTable("# logged by rig 3\n# t in ms\ntime [ms],q1 [deg],qd1 [deg/s],tau1 [N m],temp [C]\n"
                         "0,180,90,1.5,20\n# a pause\n10,90,-90,2,21\n");
   CsvOptions o;
   o.columns = parseColumnMap("t=time,u1=tau1");
@@ -238,7 +238,7 @@ TEST(Io, LabFilesCommentsUnitsAndColumnNames) {
   EXPECT_EQ(a.lineOf(1), 6);
   // BOM, CRLF and CR-only line endings read the same.
   for (const std::string text : {"\xEF\xBB\xBFt,q1\n0,1\n1,2\n", "t,q1\r\n0,1\r\n1,2\r\n", "t,q1\r0,1\r1,2\r"}) {
-    const Table t = parse(text);
+    const Table t = parseTable(text);
     EXPECT_EQ(t.names, (std::vector<std::string>{"t", "q1"}));
     EXPECT_EQ(t.rows(), 2);
     EXPECT_EQ(t.column("q1")[1], 2.0);
@@ -247,11 +247,11 @@ TEST(Io, LabFilesCommentsUnitsAndColumnNames) {
 }
 
 TEST(Io, LabFilesRefusalsNameWhatIsWrong) {
-  expectRefused([] { parse("t [h],q1\n0,1\n"); }, {"tab.csv", "'t'", "[h]", "s, ms"}, "unknown time unit");
-  expectRefused([] { parse("t,q1 [grad]\n0,1\n"); }, {"'q1'", "[grad]", "rad, deg"}, "unknown angle unit");
-  expectRefused([] { parse("t,q1 [rad\n0,1\n"); }, {"tab.csv:1", "NAME [UNIT]"}, "unclosed bracket");
-  expectRefused([] { parse(std::string("t,q1\n0,1\n1,\0\n", 13)); }, {"tab.csv:3", "NUL"}, "NUL byte");
-  expectRefused([] { parse("t,q1\n0," + std::string(100000, '9') + "x\n"); }, {"tab.csv:2", "100001 characters"},
+  expectRefused([] { parseTable("t [h],q1\n0,1\n"); }, {"tab.csv", "'t'", "[h]", "s, ms"}, "unknown time unit");
+  expectRefused([] { parseTable("t,q1 [grad]\n0,1\n"); }, {"'q1'", "[grad]", "rad, deg"}, "unknown angle unit");
+  expectRefused([] { parseTable("t,q1 [rad\n0,1\n"); }, {"tab.csv:1", "NAME [UNIT]"}, "unclosed bracket");
+  expectRefused([] { parseTable(std::string("t,q1\n0,1\n1,\0\n", 13)); }, {"tab.csv:3", "NUL"}, "NUL byte");
+  expectRefused([] { parseTable("t,q1\n0," + std::string(100000, '9') + "x\n"); }, {"tab.csv:2", "100001 characters"},
                 "a huge cell is cut in the message");
   expectRefused(
       [] {
@@ -266,7 +266,7 @@ TEST(Io, LabFilesRefusalsNameWhatIsWrong) {
   expectRefused([&] { readCsv(dir.file("")); }, {"is a directory"}, "a directory");
   try {
     const std::string huge = "t,q1\n0," + std::string(100000, '9') + "x\n";
-    parse(huge);
+    parseTable(huge);
   } catch (const std::invalid_argument& e) {
     EXPECT_LT(std::string(e.what()).size(), 200u);  // one short line, whatever the cell
   }

@@ -44,15 +44,15 @@ std::string parseRefusal(const std::string& text) {
 
 std::string linkNote(std::string_view key) { return key.starts_with("links[1]") ? " (link 2)" : ""; }
 
-class TempDir {
+class JsonTempDir {
  public:
-  TempDir() {
+  JsonTempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     path_ = fs::temp_directory_path() / ("armopt_json_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
-  ~TempDir() {
+  ~JsonTempDir() {
     std::error_code ec;
     fs::remove_all(path_, ec);
   }
@@ -88,7 +88,7 @@ TEST(JsonReader, TheSameKeyInDifferentObjectsIsFine) {
 }
 
 TEST(JsonReader, FilesThatCannotBeReadAreRefusedNamingThem) {
-  TempDir dir;
+  JsonTempDir dir;
   EXPECT_EQ(refusal([&] { readJsonFile(dir.path()); }), dir.path() + ": is a directory");
   const std::string missing = dir.path() + "/nope.json";
   EXPECT_EQ(refusal([&] { readJsonFile(missing); }), missing + ": no such file");

@@ -18,6 +18,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -170,6 +171,13 @@ inline std::vector<NamedModel> namedModels(unsigned seed = 7) {
 }
 
 // max(1, |x|_inf): the scale for "relative" comparisons of accelerations.
+inline constexpr double kEps = std::numeric_limits<double>::epsilon();
+// Agreement of two direct double computations on the factory's well-conditioned models (the
+// derivation and the conditioning check are in test_formulations.cpp).
+inline constexpr double kRel = 1e-10;
+
+inline double maxAbs(const Eigen::VectorXd& v) { return v.lpNorm<Eigen::Infinity>(); }
+
 inline double scaleOf(const Eigen::VectorXd& x) { return std::max(1.0, x.lpNorm<Eigen::Infinity>()); }
 
 }  // namespace armopt::test

@@ -48,8 +48,9 @@ using armopt::test::randomState;
 using armopt::test::scaleOf;
 using armopt::test::State;
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-constexpr double kRel = 1e-10;           // see the header comment
+using armopt::test::kEps;
+using armopt::test::kRel;                // see the header comment
+using armopt::test::maxAbs;
 constexpr double kMaxCondition = 1e4;    // assumed by kRel; asserted on every case
 
 struct Case {
@@ -89,7 +90,6 @@ const std::vector<Case>& cases() {
   return c;
 }
 
-double maxAbs(const Eigen::VectorXd& v) { return v.lpNorm<Eigen::Infinity>(); }
 
 // For RecordProperty: the margins below the tolerances show in the XML report (--gtest_output).
 std::string scientific(double x) {

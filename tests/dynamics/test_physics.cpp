@@ -30,12 +30,9 @@ using armopt::test::scaleOf;
 using armopt::test::sourcePath;
 using armopt::test::State;
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
-// Agreement of two direct double computations on the factory's well-conditioned models (the
-// derivation and the conditioning check are in test_formulations.cpp).
-constexpr double kRel = 1e-10;
-
-double maxAbs(const Eigen::VectorXd& v) { return v.lpNorm<Eigen::Infinity>(); }
+using armopt::test::kEps;
+using armopt::test::kRel;
+using armopt::test::maxAbs;
 
 double totalMass(const Model& m) {
   double s = 0.0;

@@ -20,6 +20,7 @@
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/model.hpp"
 #include "armopt/dynamics/rnea.hpp"
+#include "dynamics/factory.hpp"
 #include "dynamics/seed_listing.hpp"
 
 #include <gtest/gtest.h>
@@ -42,7 +43,7 @@ using armopt::dynamics::Model;
 using Eigen::Vector3d;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 
-constexpr double kEps = std::numeric_limits<double>::epsilon();
+using armopt::test::kEps;
 constexpr double kSolveTol = 1e-12;  // see the header comment
 
 enum class Erratum { Link2EulerInertia, Link3NewtonTranspose, PinFrame };

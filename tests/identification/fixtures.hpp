@@ -9,8 +9,11 @@
 
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
+#include <vector>
 
 namespace armopt::test {
 
@@ -110,6 +113,18 @@ inline Eigen::MatrixXd cramerRaoBound(const dynamics::Model& truth, const dynami
     }
   }
   return (J.transpose() * J).inverse();
+}
+
+// Whether any warning contains `part`; the warnings one per line, for a failure message.
+inline bool mentions(const std::vector<std::string>& warnings, const std::string& part) {
+  return std::any_of(warnings.begin(), warnings.end(),
+                     [&](const std::string& w) { return w.find(part) != std::string::npos; });
+}
+
+inline std::string joined(const std::vector<std::string>& warnings) {
+  std::string s;
+  for (const auto& w : warnings) s += "\n  " + w;
+  return s;
 }
 
 }  // namespace armopt::test

@@ -19,20 +19,11 @@
 
 namespace ai = armopt::identification;
 namespace ad = armopt::dynamics;
+using armopt::test::joined;
 using armopt::test::LogSpec;
+using armopt::test::mentions;
 
 namespace {
-
-bool mentions(const std::vector<std::string>& warnings, const std::string& part) {
-  return std::any_of(warnings.begin(), warnings.end(),
-                     [&](const std::string& w) { return w.find(part) != std::string::npos; });
-}
-
-std::string joined(const std::vector<std::string>& warnings) {
-  std::string s;
-  for (const auto& w : warnings) s += "\n  " + w;
-  return s;
-}
 
 const char* kModelError = "the residuals are not white noise";
 

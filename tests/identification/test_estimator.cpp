@@ -16,27 +16,18 @@
 
 namespace ai = armopt::identification;
 namespace ad = armopt::dynamics;
+using armopt::test::joined;
 using armopt::test::LogSpec;
+using armopt::test::mentions;
 
 namespace {
 
 const Eigen::Vector4d kTruth(2970.0, 2430.0, 2970.0, 0.35);  // densities x1.1, x0.9, x1.1; k 0.2 -> 0.35
 
-bool mentions(const std::vector<std::string>& warnings, const std::string& part) {
-  return std::any_of(warnings.begin(), warnings.end(),
-                     [&](const std::string& w) { return w.find(part) != std::string::npos; });
-}
-
 std::string g(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.4g", v);
   return buf;
-}
-
-std::string joined(const std::vector<std::string>& warnings) {
-  std::string s;
-  for (const auto& w : warnings) s += "\n  " + w;
-  return s;
 }
 
 }  // namespace

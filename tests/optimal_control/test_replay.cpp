@@ -13,7 +13,7 @@ namespace oc = armopt::optimal_control;
 
 namespace {
 
-const oc::testing::DoubleIntegrator di;
+const oc::testing::DoubleIntegrator double_integrator;
 
 // One Hermite-Simpson interval of T = 1, |u| <= 8, x0 = 0, final state free.
 oc::Problem oneInterval() {
@@ -29,7 +29,7 @@ oc::Problem oneInterval() {
 // u_k = 8, u_mid = 8, u_k+1 = -8 (a switch): the quadratic is u(s) = 8 + 16 s - 32 s^2, which
 // peaks at s = 1/4 with u = 10, 2 over the bound.
 TEST(Replay, ControlOvershootIsTheQuadraticsExactPeak) {
-  const oc::HermiteSimpsonCollocation tr(di, oneInterval(), 1);
+  const oc::HermiteSimpsonCollocation tr(double_integrator, oneInterval(), 1);
   Eigen::VectorXd z = Eigen::VectorXd::Zero(tr.numVariables());
   z(tr.controlIndex(0)) = 8.0;
   z(tr.controlIndex(1)) = 8.0;
@@ -44,7 +44,7 @@ TEST(Replay, ControlOvershootIsTheQuadraticsExactPeak) {
 // to that closed form give a local error at the integrator's tolerance (the unclamped control
 // would miss v(1) by int_0^1/2 (16 s - 32 s^2) ds = 2/3); moving the midpoint alone is seen.
 TEST(Replay, LocalErrorReplaysTheClampedControlAndSeesTheMidpoint) {
-  const oc::HermiteSimpsonCollocation tr(di, oneInterval(), 1);
+  const oc::HermiteSimpsonCollocation tr(double_integrator, oneInterval(), 1);
   Eigen::VectorXd z = Eigen::VectorXd::Zero(tr.numVariables());
   z(tr.controlIndex(0)) = 8.0;
   z(tr.controlIndex(1)) = 8.0;
@@ -76,7 +76,7 @@ TEST(Replay, ClampedEffortIntegratesTheInterpolantTheMotorsGive) {
   oc::Problem p = oneInterval();
   p.u_lower(0) = -100.0;
   p.u_upper(0) = 100.0;
-  const oc::HermiteSimpsonCollocation wide(di, p, 1);
+  const oc::HermiteSimpsonCollocation wide(double_integrator, p, 1);
   Eigen::VectorXd z = Eigen::VectorXd::Zero(wide.numVariables());
   z(wide.controlIndex(0)) = 8.0;
   z(wide.controlIndex(1)) = 8.0;
@@ -85,7 +85,7 @@ TEST(Replay, ClampedEffortIntegratesTheInterpolantTheMotorsGive) {
   const double exact = 64.0 + 256.0 / 3.0 + 1024.0 / 5.0 + 128.0 - 512.0 / 3.0 - 256.0;
   EXPECT_NEAR(oc::clampedEffort(wide, z), exact, 1e-12);
   // Clamped at 8 on [0, 1/2]: 32 there, and the polynomial's integral on [1/2, 1].
-  const oc::HermiteSimpsonCollocation tight(di, oneInterval(), 1);
+  const oc::HermiteSimpsonCollocation tight(double_integrator, oneInterval(), 1);
   const auto F = [](double s) {  // antiderivative of (8 + 16 s - 32 s^2)^2
     return 64 * s + 128 * s * s + (256.0 - 512.0) / 3.0 * s * s * s - 256.0 * s * s * s * s + 1024.0 / 5.0 * std::pow(s, 5);
   };
