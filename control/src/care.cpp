@@ -16,6 +16,7 @@
 #include <limits>
 #include <sstream>
 #include <stdexcept>
+#include <vector>
 
 namespace armopt::control {
 namespace {
@@ -125,61 +126,172 @@ void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::
   }
 }
 
-Eigen::MatrixXd solveContinuousLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
-                                        const Eigen::Ref<const Eigen::MatrixXd>& C) {
+namespace {
+
+// Bartels-Stewart on the real Schur form A = U T U' (Golub & Van Loan, "Matrix Computations",
+// 4th ed., sec. 7.6.3; the real quasi-triangular variant of LAPACK's dtrsyl): T is upper
+// quasi-triangular with 1x1 and 2x2 diagonal blocks (a 2x2 block holds a complex pair), and both
+// equations reduce to a sequence of small Sylvester systems of at most 4 unknowns, one per pair of
+// diagonal blocks, solved exactly by Gaussian elimination. Real arithmetic throughout: the real
+// Schur form is the one EigenSolver already computes, so no complex matrix code is needed.
+struct SchurBlocks {
+  std::vector<Eigen::Index> start;  // first row of each diagonal block
+  std::vector<Eigen::Index> size;   // 1 or 2
+  std::vector<Complex> lambda;      // the eigenvalues, both of a 2x2 block's pair
+};
+
+SchurBlocks diagonalBlocks(const Eigen::MatrixXd& T) {
+  SchurBlocks b;
+  const Eigen::Index n = T.rows();
+  for (Eigen::Index i = 0; i < n;) {
+    const Eigen::Index s = (i + 1 < n && T(i + 1, i) != 0.0) ? 2 : 1;
+    b.start.push_back(i);
+    b.size.push_back(s);
+    if (s == 1) {
+      b.lambda.emplace_back(T(i, i), 0.0);
+    } else {
+      const double p = 0.5 * (T(i, i) + T(i + 1, i + 1));
+      const double d = 0.5 * (T(i, i) - T(i + 1, i + 1));
+      const double disc = d * d + T(i, i + 1) * T(i + 1, i);  // < 0 for a standardized complex block
+      const double root = std::sqrt(std::abs(disc));
+      if (disc < 0.0) {
+        b.lambda.emplace_back(p, root);
+        b.lambda.emplace_back(p, -root);
+      } else {  // a real pair left in one block
+        b.lambda.emplace_back(p + root, 0.0);
+        b.lambda.emplace_back(p - root, 0.0);
+      }
+    }
+    i += s;
+  }
+  return b;
+}
+
+// Solves the k x k system M v = r (k <= 4) in place by Gaussian elimination with partial pivoting;
+// false when a pivot is exactly zero (the caller has excluded singular systems beforehand).
+bool solveSmall(double M[4][4], double r[4], int k) {
+  for (int c = 0; c < k; ++c) {
+    int p = c;
+    for (int i = c + 1; i < k; ++i)
+      if (std::abs(M[i][c]) > std::abs(M[p][c])) p = i;
+    if (M[p][c] == 0.0) return false;
+    if (p != c) {
+      for (int j = 0; j < k; ++j) std::swap(M[p][j], M[c][j]);
+      std::swap(r[p], r[c]);
+    }
+    for (int i = c + 1; i < k; ++i) {
+      const double f = M[i][c] / M[c][c];
+      for (int j = c; j < k; ++j) M[i][j] -= f * M[c][j];
+      r[i] -= f * r[c];
+    }
+  }
+  for (int c = k - 1; c >= 0; --c) {
+    for (int j = c + 1; j < k; ++j) r[c] -= M[c][j] * r[j];
+    r[c] /= M[c][c];
+  }
+  return true;
+}
+
+enum class LyapunovKind { Continuous, Discrete };
+
+// Solves, for the si x sj block Y of rows I and columns J, T_II' Y + Y T_JJ = rhs (continuous) or
+// T_II' Y T_JJ - Y = rhs (discrete), with vec(P Y Q) = (Q' kron P) vec(Y), column-major vec.
+bool solveBlock(const Eigen::MatrixXd& T, Eigen::Index i0, Eigen::Index si, Eigen::Index j0, Eigen::Index sj,
+                LyapunovKind kind, Eigen::Ref<Eigen::MatrixXd> Y) {
+  const int k = static_cast<int>(si * sj);
+  double M[4][4] = {}, r[4] = {};
+  for (Eigen::Index b = 0; b < sj; ++b)      // column of Y
+    for (Eigen::Index a = 0; a < si; ++a) {  // row of Y
+      const int row = static_cast<int>(a + si * b);
+      r[row] = Y(a, b);
+      for (Eigen::Index d = 0; d < sj; ++d)
+        for (Eigen::Index c = 0; c < si; ++c) {
+          const int col = static_cast<int>(c + si * d);
+          // (T_II')_(a,c) = T(i0+c, i0+a); (T_JJ)_(d,b) = T(j0+d, j0+b)
+          const double tii = T(i0 + c, i0 + a), tjj = T(j0 + d, j0 + b);
+          double v;
+          if (kind == LyapunovKind::Continuous)
+            v = (b == d ? tii : 0.0) + (a == c ? tjj : 0.0);
+          else
+            v = tii * tjj - (a == c && b == d ? 1.0 : 0.0);
+          M[row][col] = v;
+        }
+    }
+  if (!solveSmall(M, r, k)) return false;
+  for (Eigen::Index b = 0; b < sj; ++b)
+    for (Eigen::Index a = 0; a < si; ++a) Y(a, b) = r[a + si * b];
+  return true;
+}
+
+[[noreturn]] void throwSingular(LyapunovKind kind) {
+  if (kind == LyapunovKind::Continuous)
+    throw std::invalid_argument(
+        "solveContinuousLyapunov: A has eigenvalues lambda_i, lambda_j with lambda_i + conj(lambda_j) = 0 "
+        "(for example on the imaginary axis): the equation A'X + XA + C = 0 has no unique solution");
+  throw std::invalid_argument(
+      "solveDiscreteLyapunov: A has eigenvalues lambda_i, lambda_j with lambda_i conj(lambda_j) = 1 "
+      "(for example on the unit circle): the equation A'XA - X + C = 0 has no unique solution");
+}
+
+Eigen::MatrixXd solveLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& C,
+                              LyapunovKind kind) {
+  const char* who = kind == LyapunovKind::Continuous ? "solveContinuousLyapunov" : "solveDiscreteLyapunov";
   const Eigen::Index n = A.rows();
   if (A.cols() != n || C.rows() != n || C.cols() != n)
-    throw std::invalid_argument("solveContinuousLyapunov: A and C must be square and of the same size");
-  // A = U T U^H; then T^H Y + Y T = -U^H C U for Y = U^H X U, solved column by column: column j is
-  // the lower-triangular system (T^H + T_jj I) y_j = f_j - sum_(k<j) T_kj y_k.
-  const Eigen::ComplexSchur<Eigen::MatrixXcd> schur(A.cast<Complex>());
-  if (schur.info() != Eigen::Success) throw std::runtime_error("solveContinuousLyapunov: the Schur iteration failed");
-  const Eigen::MatrixXcd& T = schur.matrixT();
-  const Eigen::MatrixXcd& U = schur.matrixU();
-  const Eigen::MatrixXcd F = -(U.adjoint() * C.cast<Complex>() * U);
-  const double scale = std::max(T.norm(), kTiny);
-  Eigen::MatrixXcd Y(n, n);
-  Eigen::MatrixXcd L(n, n);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    L = T.adjoint();
-    L.diagonal().array() += T(j, j);
-    if (L.diagonal().cwiseAbs().minCoeff() <= 1e-14 * scale)
-      throw std::invalid_argument(
-          "solveContinuousLyapunov: A has eigenvalues lambda_i, lambda_j with lambda_i + conj(lambda_j) = 0 "
-          "(for example on the imaginary axis): the equation A'X + XA + C = 0 has no unique solution");
-    Eigen::VectorXcd rhs = F.col(j);
-    if (j > 0) rhs.noalias() -= Y.leftCols(j) * T.col(j).head(j);
-    Y.col(j) = L.triangularView<Eigen::Lower>().solve(rhs);
+    throw std::invalid_argument(std::string(who) + ": A and C must be square and of the same size");
+  if (n == 0) return Eigen::MatrixXd(0, 0);
+  const Eigen::RealSchur<Eigen::MatrixXd> schur(A);
+  if (schur.info() != Eigen::Success) throw std::runtime_error(std::string(who) + ": the Schur iteration failed");
+  const Eigen::MatrixXd& T = schur.matrixT();
+  const Eigen::MatrixXd& U = schur.matrixU();
+  const SchurBlocks blocks = diagonalBlocks(T);
+  // The operator Y -> T'Y + YT (T'YT - Y) has the eigenvalues lambda_i + lambda_j (lambda_i
+  // lambda_j - 1) over all pairs; the spectrum is closed under conjugation, so these are the
+  // lambda_i + conj(lambda_j) of the complex form. A relative 1e-14 separates the singular case
+  // from an ill-conditioned one.
+  const double scale = kind == LyapunovKind::Continuous ? std::max(T.norm(), kTiny) : std::max(1.0, T.norm() * T.norm());
+  for (const Complex& li : blocks.lambda)
+    for (const Complex& lj : blocks.lambda)
+      if (std::abs(kind == LyapunovKind::Continuous ? li + lj : li * lj - 1.0) <= 1e-14 * scale) throwSingular(kind);
+
+  Eigen::MatrixXd Y = -(U.transpose() * C * U);  // F, overwritten block column by block column by Y
+  Eigen::MatrixXd Z(n, 2);
+  for (std::size_t J = 0; J < blocks.start.size(); ++J) {
+    const Eigen::Index j0 = blocks.start[J], sj = blocks.size[J];
+    // What the earlier block columns contribute: Y_(:,<J) T_(<J,J).
+    if (kind == LyapunovKind::Continuous) {
+      if (j0 > 0) Y.middleCols(j0, sj).noalias() -= Y.leftCols(j0) * T.block(0, j0, j0, sj);
+    } else if (j0 > 0) {
+      Z.leftCols(sj).noalias() = Y.leftCols(j0) * T.block(0, j0, j0, sj);
+      Y.middleCols(j0, sj).noalias() -= T.transpose() * Z.leftCols(sj);
+    }
+    for (std::size_t I = 0; I < blocks.start.size(); ++I) {
+      const Eigen::Index i0 = blocks.start[I], si = blocks.size[I];
+      // What the earlier block rows of this column contribute: T_(<I,I)' Y_(<I,J) (times T_JJ).
+      if (i0 > 0) {
+        if (kind == LyapunovKind::Continuous) {
+          Y.block(i0, j0, si, sj).noalias() -= T.block(0, i0, i0, si).transpose() * Y.block(0, j0, i0, sj);
+        } else {
+          const Eigen::MatrixXd W = T.block(0, i0, i0, si).transpose() * Y.block(0, j0, i0, sj);
+          Y.block(i0, j0, si, sj).noalias() -= W * T.block(j0, j0, sj, sj);
+        }
+      }
+      if (!solveBlock(T, i0, si, j0, sj, kind, Y.block(i0, j0, si, sj))) throwSingular(kind);
+    }
   }
-  return (U * Y * U.adjoint()).real();
+  return U * Y * U.transpose();
+}
+
+}  // namespace
+
+Eigen::MatrixXd solveContinuousLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& C) {
+  return solveLyapunov(A, C, LyapunovKind::Continuous);
 }
 
 Eigen::MatrixXd solveDiscreteLyapunov(const Eigen::Ref<const Eigen::MatrixXd>& A,
                                       const Eigen::Ref<const Eigen::MatrixXd>& C) {
-  const Eigen::Index n = A.rows();
-  if (A.cols() != n || C.rows() != n || C.cols() != n)
-    throw std::invalid_argument("solveDiscreteLyapunov: A and C must be square and of the same size");
-  // A = U T U^H; then T^H Y T - Y = -U^H C U, column j: (T_jj T^H - I) y_j = f_j - T^H sum_(k<j) T_kj y_k.
-  const Eigen::ComplexSchur<Eigen::MatrixXcd> schur(A.cast<Complex>());
-  if (schur.info() != Eigen::Success) throw std::runtime_error("solveDiscreteLyapunov: the Schur iteration failed");
-  const Eigen::MatrixXcd& T = schur.matrixT();
-  const Eigen::MatrixXcd& U = schur.matrixU();
-  const Eigen::MatrixXcd F = -(U.adjoint() * C.cast<Complex>() * U);
-  const double scale = std::max(1.0, T.norm() * T.norm());
-  Eigen::MatrixXcd Y(n, n);
-  Eigen::MatrixXcd L(n, n);
-  for (Eigen::Index j = 0; j < n; ++j) {
-    L = T(j, j) * T.adjoint();
-    L.diagonal().array() -= 1.0;
-    if (L.diagonal().cwiseAbs().minCoeff() <= 1e-14 * scale)
-      throw std::invalid_argument(
-          "solveDiscreteLyapunov: A has eigenvalues lambda_i, lambda_j with lambda_i conj(lambda_j) = 1 "
-          "(for example on the unit circle): the equation A'XA - X + C = 0 has no unique solution");
-    Eigen::VectorXcd rhs = F.col(j);
-    if (j > 0) rhs.noalias() -= T.adjoint() * (Y.leftCols(j) * T.col(j).head(j));
-    Y.col(j) = L.triangularView<Eigen::Lower>().solve(rhs);
-  }
-  return (U * Y * U.adjoint()).real();
+  return solveLyapunov(A, C, LyapunovKind::Discrete);
 }
 
 namespace internal {

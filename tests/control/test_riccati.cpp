@@ -296,6 +296,13 @@ TEST(Lyapunov, ContinuousAndDiscreteResiduals) {
     const Eigen::MatrixXd Y = solveDiscreteLyapunov(Ad, C);
     const Eigen::MatrixXd res_d = Ad.transpose() * Y * Ad - Y + C;
     EXPECT_LT(res_d.norm(), 1e-13 * (Ad.norm() * Ad.norm() * Y.norm() + Y.norm() + C.norm())) << n;
+    // A C without symmetry: every block pair of the real Schur form is solved, not only the
+    // upper triangle's mirror.
+    const Eigen::MatrixXd X_w = solveContinuousLyapunov(A, W);
+    EXPECT_LT((A.transpose() * X_w + X_w * A + W).norm(), 1e-13 * (2 * A.norm() * X_w.norm() + W.norm())) << n;
+    const Eigen::MatrixXd Y_w = solveDiscreteLyapunov(Ad, W);
+    EXPECT_LT((Ad.transpose() * Y_w * Ad - Y_w + W).norm(), 1e-13 * (Ad.norm() * Ad.norm() * Y_w.norm() + Y_w.norm() + W.norm()))
+        << n;
   }
   Eigen::MatrixXd rotation(2, 2);
   rotation << 0, 1, -1, 0;  // +-i: lambda + conj(lambda) = 0

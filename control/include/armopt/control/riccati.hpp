@@ -165,7 +165,8 @@ void requireStabilizable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen
 void requireDetectable(const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::MatrixXd>& Q,
                        TimeDomain domain, double rank_tolerance = 1e-8, const std::string& who = "requireDetectable");
 
-// Lyapunov and Stein equations by Bartels-Stewart on the complex Schur form of A:
+// Lyapunov and Stein equations by Bartels-Stewart on the real Schur form of A (1x1 and 2x2
+// diagonal blocks; Golub & Van Loan, "Matrix Computations", 4th ed., sec. 7.6.3):
 //   A'X + X A + C = 0   (needs lambda_i + conj(lambda_j) != 0; A stable suffices),
 //   A'X A - X + C = 0   (needs lambda_i conj(lambda_j) != 1; A Schur stable suffices).
 // X is symmetric when C is. Throw std::invalid_argument when the equation is singular.
