@@ -45,12 +45,12 @@ TEST(TvlqrClosedLoop, LogIsHonest) {
   const dyn::Model plant = test::plant({1.12, 0.88, 1.12}, 1.5);
   const ClosedLoopResult r = simulateClosedLoop(plant, *ref, *c, noisyDelayed());
   const ClosedLoopLog& L = r.log;
-  ASSERT_EQ(L.rows(), 401);
+  ASSERT_EQ(L.samples(), 401);
   dyn::SimulateOptions rk4;
   rk4.integrator = dyn::IntegratorKind::RungeKutta4;
   rk4.rk4_step = 1e-4;  // 100 steps per period: local error ~1e-16, far below the simulator's 1e-10
   double worst = 0.0;
-  for (int k = 0; k + 1 < L.rows(); ++k) {
+  for (int k = 0; k + 1 < L.samples(); ++k) {
     Eigen::VectorXd x0(6);
     x0 << L.q.row(k).transpose(), L.qd.row(k).transpose();
     const dyn::Input held = dyn::Input::zeroOrderHold(Eigen::VectorXd::Zero(1), L.u.row(k));
@@ -77,7 +77,7 @@ TEST(TvlqrClosedLoop, DelayAppliesThePreviousTicksCommand) {
   Eigen::VectorXd y(6), u(3);
   const Eigen::VectorXd lo = ref->uLower(), hi = ref->uUpper();
   EXPECT_EQ(L.u.row(0).transpose(), ref->feedForward().col(0).cwiseMax(lo).cwiseMin(hi));
-  for (int k = 1; k < L.rows(); ++k) {
+  for (int k = 1; k < L.samples(); ++k) {
     y << L.q_meas.row(k - 1).transpose(), L.qd_meas.row(k - 1).transpose();
     twin->control(L.t(k - 1), y, u);
     ASSERT_EQ(L.u.row(k).transpose(), u.cwiseMax(lo).cwiseMin(hi)) << "tick " << k;
@@ -88,7 +88,7 @@ TEST(TvlqrClosedLoop, DelayAppliesThePreviousTicksCommand) {
   EXPECT_NEAR(sq, 1e-3, 1.5e-4);
   EXPECT_NEAR(sqd, 1e-2, 1.5e-3);
   // Saturation: every applied torque within the bounds, and the fraction counted.
-  for (int k = 0; k < L.rows(); ++k)
+  for (int k = 0; k < L.samples(); ++k)
     for (int i = 0; i < 3; ++i) ASSERT_TRUE(L.u(k, i) >= lo(i) && L.u(k, i) <= hi(i));
   EXPECT_GT(r.saturated_fraction, 0.0);
   EXPECT_LT(r.saturated_fraction, 0.5);
