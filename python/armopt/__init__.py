@@ -44,17 +44,18 @@ success == False.
 Threads: the GIL is released in simulate, optimize, identify, design_excitation, lqr,
 design_tvlqr, track, monte_carlo, track_trajectory, region_of_attraction, final_deviations and the
 Riccati solvers, so they run in parallel from Python threads, each call on its own workspace. Two
-exceptions: optimize calls serialise on a lock (Ipopt with Debian's sequential MUMPS is not
-thread-safe), and a DifferentiableStep or a PeriodMap object holds its own workspace: use one per
+exceptions: optimize calls and track_trajectory(controller="mpc") runs serialise on one lock
+(Ipopt with Debian's sequential MUMPS is not thread-safe; an MPC Monte Carlo runs its plants
+serially), and a DifferentiableStep or a PeriodMap object holds its own workspace: use one per
 thread. optimize's parallel starts fork processes; from Python threads=1 is the default (forking a
 multithreaded interpreter is risky), ask for more with threads=.
 
 Pickling (pickle, copy.deepcopy, multiprocessing): Model, DifferentiableStep and PeriodMap (their
 model and options; a new workspace), and the results ConstraintDynamics, Energy, Kinematics,
 SimulationLog, Excitation, LqrDesign, RegionOfAttraction(Options), RiccatiSolution, Tvlqr,
-ClosedLoopLog, ClosedLoopResult and MonteCarloResult, field for field. OptimizeResult, Fit,
-TrackingReference and TrackResult are not picklable (they hold a problem, a log or a mesh): send
-their .summary / .json, or their files, instead.
+ClosedLoopLog, ClosedLoopResult, MonteCarloResult and Fit (with its log), field for field.
+OptimizeResult, TrackingReference and TrackResult are not picklable (they hold a problem or a
+mesh): send their .summary / .json, or their files, instead.
 
 Interpreter: the module is built for one Python (CMake's Python3_EXECUTABLE, by default Debian's
 /usr/bin/python3 with python3-numpy). Another interpreter of the same version that has no NumPy

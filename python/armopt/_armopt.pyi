@@ -318,6 +318,7 @@ class TrackResult:
     parameter_names: list[str]
     nominal_parameters: Vector
     design_seconds: float
+    mpc: Optional[dict]  # the summary's "mpc" object; None unless controller="mpc"
     summary: dict
     def report(self) -> str: ...
     def to_csv(self, path: Path) -> None: ...
@@ -331,7 +332,9 @@ def track_trajectory(plan: Union[OptimizeResult, Path, str, dict],
                      sigma_q: float = 0.0, sigma_qd: float = 0.0, delay: int = 0, seed: int = 0, sense: str = "x",
                      monte_carlo: int = 0, spread: Union[None, str, dict] = None, from_fit: Optional[Path] = None,
                      success_tolerance: float = 0.02, threads: int = 0, kalman_sigma_q: Optional[float] = None,
-                     kalman_sigma_u: Optional[float] = None) -> TrackResult: ...
+                     kalman_sigma_u: Optional[float] = None, mpc_rate: Optional[float] = None,
+                     horizon: Optional[float] = None, mpc_budget: Optional[str] = None,
+                     mpc_iterations: Optional[int] = None) -> TrackResult: ...
 
 class RiccatiSolution:
     S: Vector

@@ -1,7 +1,7 @@
 // Bindings of armopt::control (control/include/armopt/control/*.hpp): LQR at an equilibrium and
 // for (A, B), the tracking reference, TVLQR design, closed-loop runs and Monte Carlo over plants,
 // the Riccati and Lyapunov solvers, the period map, the region of attraction and `armopt track`
-// as one call (track.hpp). The MPC controller being added to control/ is not bound yet.
+// as one call (track.hpp), its MPC controller included.
 #include "common.hpp"
 
 #include <nlohmann/json.hpp>
@@ -1126,6 +1126,13 @@ void bindTrackResult(py::module_& m) {
                              "The nominal plant's densities (kg/m^3) and friction (N m s/rad).")
       .def_property_readonly("design_seconds", [](const TrackHandle& h) { return h.result.design_seconds; },
                              "Wall time of the reference and the controller design (s).")
+      .def_property_readonly(
+          "mpc",
+          [](const TrackHandle& h) {
+            return h.result.mpc ? jsonToPython(ac::mpcStatsJson(*h.result.mpc, h.result.mpc_options)) : py::object(py::none());
+          },
+          "The nominal run's MPC re-solves as a dict, the summary's \"mpc\" object (docs/formats.md: seconds "
+          "median / p95 / max, overruns, iterations, ...); None for another controller.")
       .def_property_readonly("summary", [](const TrackHandle& h) { return jsonToPython(ac::trackSummaryJson(h.result)); },
                              "The summary JSON of `armopt track --summary` as a dict.")
       .def("report", [](const TrackHandle& h) { return ac::trackReport(h.result); }, "The text `armopt track` prints.")
@@ -1159,7 +1166,8 @@ void bindTrack(py::module_& m) {
          double hold, py::object q, py::object r, py::object qf, py::object kp, py::object kd, double sigma_q,
          double sigma_qd, int delay, std::uint64_t seed, const std::string& sense, int monte_carlo, py::object spread,
          py::object from_fit, double success_tolerance, int threads, py::object kalman_sigma_q,
-         py::object kalman_sigma_u) {
+         py::object kalman_sigma_u, py::object mpc_rate, py::object horizon, py::object mpc_budget,
+         py::object mpc_iterations) {
         auto out = std::make_shared<TrackHandle>();
         auto [problem, traj] = trackPlan(plan, trajectory);
         out->problem = problem;
@@ -1168,15 +1176,12 @@ void bindTrack(py::module_& m) {
           plant_model = plant.cast<ModelPtr>();
         else if (!plant.is_none())
           plant_model = std::make_shared<ModelHandle>(dynamics::loadModel(pathArgument(plant, "plant")));
-        // MPC is being added to control/ (mpc.hpp); its options are not bound here yet, so it is
-        // refused rather than run with defaults the caller cannot see or change.
-        if (controller == "mpc")
-          throw py::value_error("controller: \"mpc\" is not available from Python yet (use tvlqr, lqr, open-loop or pd)");
         ac::TrackOptions o;
         try {
           o.controller = ac::parseTrackController(controller);
           o.sense = ac::parseSensing(sense);
           o.spread = spreadArgument(spread);
+          if (!mpc_budget.is_none()) o.mpc_budget = ac::parseMpcBudget(mpc_budget.cast<std::string>());
         } catch (const std::invalid_argument& e) {
           throw py::value_error(pythonOptionNames(e.what()));
         }
@@ -1197,8 +1202,14 @@ void bindTrack(py::module_& m) {
         o.threads = threads;
         if (!kalman_sigma_q.is_none()) o.kalman_sigma_q = kalman_sigma_q.cast<double>();
         if (!kalman_sigma_u.is_none()) o.kalman_sigma_u = kalman_sigma_u.cast<double>();
+        if (!mpc_rate.is_none()) o.mpc_rate = mpc_rate.cast<double>();
+        if (!horizon.is_none()) o.horizon = horizon.cast<double>();
+        if (!mpc_iterations.is_none()) o.mpc_iterations = mpc_iterations.cast<int>();
         const dynamics::Model& p = plant_model ? *plant_model->model : problem->model;
         py::gil_scoped_release release;
+        // MPC re-solves with Ipopt: serialised with optimize() (results.hpp, optimizeLock).
+        std::unique_lock<std::mutex> lock(optimizeLock(), std::defer_lock);
+        if (o.controller == ac::TrackController::Mpc) lock.lock();
         try {
           out->result = ac::track(*problem, traj, p, o);
         } catch (const std::invalid_argument& e) {
@@ -1214,12 +1225,17 @@ void bindTrack(py::module_& m) {
       py::arg("spread") = py::none(), py::arg("from_fit") = py::none(),
       py::arg("success_tolerance") = d.success_tolerance, py::arg("threads") = d.threads,
       py::arg("kalman_sigma_q") = py::none(), py::arg("kalman_sigma_u") = py::none(),
+      py::arg("mpc_rate") = py::none(), py::arg("horizon") = py::none(), py::arg("mpc_budget") = py::none(),
+      py::arg("mpc_iterations") = py::none(),
       R"(`armopt track` as one call (control::track): an optimized trajectory tracked on a plant.
 
 plan: an OptimizeResult, or a problem (path, dict or JSON text, as optimize takes) with
 trajectory its trajectory CSV (or an OptimizeResult). plant: a Model or a model file; None = the
 problem's model. controller: "tvlqr" (designed along the reference, then the hold's LQR), "lqr",
-"open-loop" or "pd". rate (Hz), hold (s after T); q, r, qf: diagonals of TVLQR's / LQR's per-step
+"open-loop", "pd" or "mpc" (receding-horizon re-solves with Ipopt along the reference: mpc_rate
+(Hz, default 20; rate a whole multiple of it), horizon (s, default 1, whole periods), mpc_budget
+"wall-clock" (default) or "iterations" (reproducible: only the mpc_iterations cap, default 20,
+ends a re-solve)). rate (Hz), hold (s after T); q, r, qf: diagonals of TVLQR's / LQR's per-step
 weights (a number broadcasts; defaults 100 per angle, 1 per velocity, R = I, Qf = the hold's S);
 kp (N m/rad), kd (N m s/rad): PD gains (default 50, 10); sigma_q (rad), sigma_qd (rad/s): sensor
 noise, delay: whole periods, seed; sense: "x" (the state is measured) or "q" (the angles only:
@@ -1229,8 +1245,10 @@ monte_carlo: plants drawn after the nominal run from spread ({"density": s, "fri
 "density=s,friction=s"; relative; default 5 %, 20 %) or from_fit (an identify fit JSON path),
 plant i from seed + i on `threads` threads (0 = every core). Returns TrackResult: .summary is the
 command's summary JSON, .report() its text, .to_csv / .write_summary / .write_gains its files.
-Refusals raise ValueError naming the keyword. (The MPC controller is not bound yet.) The GIL is
-released.)");
+Refusals raise ValueError naming the keyword. The GIL is released. Ipopt with Debian's
+sequential MUMPS is not thread-safe: an MPC run holds the lock optimize() takes (MPC runs and
+optimize calls in threads of one process take turns; use processes to run them side by side),
+and its Monte Carlo plants run serially (threads must be 0 or 1).)");
 }
 
 }  // namespace

@@ -29,13 +29,12 @@ namespace {
 namespace aoc = armopt::arm_optimal_control;
 namespace ai = armopt::identification;
 
-// Ipopt with Debian's sequential MUMPS keeps global state: one solve at a time per process.
+}  // namespace
+
 std::mutex& optimizeLock() {
   static std::mutex m;
   return m;
 }
-
-}  // namespace
 
 aoc::ArmProblem problemArgument(py::handle problem) {
   if (py::isinstance<py::dict>(problem))
@@ -156,6 +155,109 @@ ai::ExcitationResult excitationFromState(const py::tuple& state) {
   e.feasible = work[3].cast<bool>();
   e.solve_seconds = work[4].cast<double>();
   return e;
+}
+
+// Pickled state of a fit (common.hpp, pickleState): every field of the result, the log and the
+// context, so the JSON and the report of a copy are those of the original; the model as its JSON.
+py::tuple diagnosticsState(const ai::ResidualDiagnostics& d) {
+  py::list channels;
+  for (const ai::ChannelDiagnostic& c : d.channels)
+    channels.append(py::make_tuple(c.channel, c.whiteness.statistic, c.whiteness.lags, c.whiteness.p_value,
+                                   c.noise_ratio, c.noise_p_value, c.tested, c.white));
+  return py::make_tuple(channels, d.per_test_level, d.chi_square_q, d.chi_square_qd, d.chi_square_p_q,
+                        d.chi_square_p_qd, d.warnings);
+}
+ai::ResidualDiagnostics diagnosticsFromState(py::handle state) {
+  const py::tuple t = pickleState(state, 7, "Fit (diagnostics)");
+  ai::ResidualDiagnostics d;
+  for (py::handle h : t[0].cast<py::list>()) {
+    const py::tuple c = pickleState(h, 8, "Fit (channel)");
+    d.channels.push_back({c[0].cast<std::string>(), {c[1].cast<double>(), c[2].cast<int>(), c[3].cast<double>()},
+                          c[4].cast<double>(), c[5].cast<double>(), c[6].cast<bool>(), c[7].cast<bool>()});
+  }
+  d.per_test_level = t[1].cast<double>();
+  d.chi_square_q = t[2].cast<double>();
+  d.chi_square_qd = t[3].cast<double>();
+  d.chi_square_p_q = t[4].cast<double>();
+  d.chi_square_p_qd = t[5].cast<double>();
+  d.warnings = t[6].cast<std::vector<std::string>>();
+  return d;
+}
+
+py::tuple fitState(const FitHandle& h) {
+  const ai::FitResult& f = h.fit;
+  const ai::Log& l = h.log;
+  return py::make_tuple(
+      py::make_tuple(f.parameters, f.estimate, f.std, f.model_value, f.start, f.covariance, f.correlation, f.excited),
+      py::make_tuple(f.densities, f.density_std, f.friction, f.friction_std, f.density_fitted, f.friction_fitted),
+      py::make_tuple(f.initial_state, f.initial_state_std, f.joint_covariance, f.warnings),
+      diagnosticsState(f.diagnostics),
+      py::make_tuple(f.rms_residual, f.rms_residual_qd, f.sigma_q, f.sigma_qd, f.sigma_q_estimated,
+                     f.sigma_qd_estimated, f.residual_variance, f.min_normalized_eigenvalue),
+      py::make_tuple(f.residuals, f.unknowns, f.segments, f.iterations, f.iterations_multiple_shooting,
+                     f.iterations_single_shooting, f.jacobian_evaluations, f.converged, f.termination,
+                     f.solve_seconds),
+      dynamics::modelToJson(f.model).dump(), py::make_tuple(l.t, l.q, l.qd, l.u, l.source, l.lines),
+      py::make_tuple(h.context.model, h.context.log, h.context.loss == ai::Loss::Huber ? "huber" : "squared"));
+}
+std::shared_ptr<FitHandle> fitFromState(const py::tuple& state) {
+  const py::tuple t = pickleState(state, 9, "Fit");
+  auto h = std::make_shared<FitHandle>();
+  ai::FitResult& f = h->fit;
+  const py::tuple a = pickleState(t[0], 8, "Fit (estimates)");
+  f.parameters = a[0].cast<std::vector<std::string>>();
+  f.estimate = a[1].cast<Eigen::VectorXd>();
+  f.std = a[2].cast<Eigen::VectorXd>();
+  f.model_value = a[3].cast<Eigen::VectorXd>();
+  f.start = a[4].cast<Eigen::VectorXd>();
+  f.covariance = a[5].cast<Eigen::MatrixXd>();
+  f.correlation = a[6].cast<Eigen::MatrixXd>();
+  f.excited = a[7].cast<std::vector<bool>>();
+  const py::tuple b = pickleState(t[1], 6, "Fit (parameters)");
+  f.densities = b[0].cast<Eigen::VectorXd>();
+  f.density_std = b[1].cast<Eigen::VectorXd>();
+  f.friction = b[2].cast<Eigen::VectorXd>();
+  f.friction_std = b[3].cast<Eigen::VectorXd>();
+  f.density_fitted = b[4].cast<std::vector<bool>>();
+  f.friction_fitted = b[5].cast<std::vector<bool>>();
+  const py::tuple c = pickleState(t[2], 4, "Fit (initial state)");
+  f.initial_state = c[0].cast<Eigen::VectorXd>();
+  f.initial_state_std = c[1].cast<Eigen::VectorXd>();
+  f.joint_covariance = c[2].cast<Eigen::MatrixXd>();
+  f.warnings = c[3].cast<std::vector<std::string>>();
+  f.diagnostics = diagnosticsFromState(t[3]);
+  const py::tuple e = pickleState(t[4], 8, "Fit (residuals)");
+  f.rms_residual = e[0].cast<double>();
+  f.rms_residual_qd = e[1].cast<double>();
+  f.sigma_q = e[2].cast<double>();
+  f.sigma_qd = e[3].cast<double>();
+  f.sigma_q_estimated = e[4].cast<bool>();
+  f.sigma_qd_estimated = e[5].cast<bool>();
+  f.residual_variance = e[6].cast<double>();
+  f.min_normalized_eigenvalue = e[7].cast<double>();
+  const py::tuple w = pickleState(t[5], 10, "Fit (work)");
+  f.residuals = w[0].cast<int>();
+  f.unknowns = w[1].cast<int>();
+  f.segments = w[2].cast<int>();
+  f.iterations = w[3].cast<int>();
+  f.iterations_multiple_shooting = w[4].cast<int>();
+  f.iterations_single_shooting = w[5].cast<int>();
+  f.jacobian_evaluations = w[6].cast<int>();
+  f.converged = w[7].cast<bool>();
+  f.termination = w[8].cast<std::string>();
+  f.solve_seconds = w[9].cast<double>();
+  f.model = dynamics::modelFromJson(core::parseJsonText(t[6].cast<std::string>(), "model"), "model");
+  const py::tuple l = pickleState(t[7], 6, "Fit (log)");
+  h->log.t = l[0].cast<Eigen::VectorXd>();
+  h->log.q = l[1].cast<Eigen::MatrixXd>();
+  h->log.qd = l[2].cast<Eigen::MatrixXd>();
+  h->log.u = l[3].cast<Eigen::MatrixXd>();
+  h->log.source = l[4].cast<std::string>();
+  h->log.lines = l[5].cast<std::vector<int>>();
+  const py::tuple x = pickleState(t[8], 3, "Fit (context)");
+  h->context = ai::FitContext{x[0].cast<std::string>(), x[1].cast<std::string>(),
+                              ai::lossFromString(x[2].cast<std::string>())};
+  return h;
 }
 
 // optimize and its result.
@@ -290,6 +392,7 @@ void bindIdentify(py::module_& m) {
                              "The fit JSON as a dict.")
       .def("report", [](const FitHandle& f) { return ai::fitReport(f.fit, f.log, f.context); },
            "The table `armopt identify` prints.")
+      .def(py::pickle(&fitState, &fitFromState))
       .def(
           "to_json", [](const FitHandle& f, py::object path) { ai::writeFitFile(pathArgument(path, "path"), f.fit, f.log, f.context); },
           py::arg("path"), "Writes the fit JSON (as `armopt identify --out`), whole or not at all.");

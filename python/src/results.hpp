@@ -2,6 +2,7 @@
 #pragma once
 
 #include <memory>
+#include <mutex>
 
 #include <pybind11/pybind11.h>
 
@@ -22,6 +23,10 @@ struct OptimizeResult {
 // A problem argument (planning.cpp): a dict (relative paths against the current directory), JSON
 // text (the same), or a path to a problem file (relative paths against its directory).
 arm_optimal_control::ArmProblem problemArgument(pybind11::handle problem);
+
+// Ipopt with Debian's sequential MUMPS keeps global state: one solve at a time per process.
+// optimize() and track_trajectory(controller="mpc") take it (planning.cpp defines it).
+std::mutex& optimizeLock();
 
 // identify(): the fit with the log and names it was made from (for the fit JSON).
 struct FitHandle {

@@ -126,3 +126,25 @@ def test_tracking_results_round_trip(tmp_path):
 def test_excitation_round_trip():
     e = armopt.design_excitation(armopt.Model.default_arm(), duration=1.0, rate=20, starts=1, max_evaluations=3)
     round_trip(e)
+
+
+def test_fit_round_trip(tmp_path):
+    truth = armopt.Model.default_arm().with_parameters(densities=[2970.0, 2600.0, 2900.0], friction=0.35)
+    t = armopt.sample_times(3.0, 50)
+    u = np.column_stack([4 * np.sin(2 * np.pi * 0.5 * t), 6 * np.sin(2 * np.pi * 0.7 * t + 1),
+                         2 * np.cos(2 * np.pi * 0.9 * t)])
+    log = armopt.simulate(truth, [0, -1.5707963267948966, 0, 0, 0, 0], 3.0, 50, inputs=(t, u), noise_q=1e-3,
+                          noise_qd=1e-2, seed=3)
+    path = tmp_path / "log.csv"
+    log.to_csv(path)
+    for source, loss in ((path, "squared"), (log, "huber")):
+        fit = armopt.identify(armopt.Model.load(ARM3), source, fit="friction:per-joint,density2", loss=loss)
+        back = round_trip(fit)
+        # what is not an attribute (the log, the diagnostics, the context) is in the JSON and the report
+        assert back.json == fit.json and back.report() == fit.report()
+        assert back.model.to_json() == fit.model.to_json()
+        back.to_json(tmp_path / "a.json")
+        fit.to_json(tmp_path / "b.json")
+        assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    with pytest.raises(ValueError, match="Fit.__setstate__"):
+        armopt.Fit.__new__(armopt.Fit).__setstate__((1, 2))

@@ -123,10 +123,46 @@ def test_track_trajectory_gains_and_plan_forms(plan):
     np.testing.assert_array_equal(g.K, r.gains.K)
 
 
+def without_clock(j):
+    """The MPC summary without what the wall clock decides (keys with 'seconds', real_time)."""
+    return {k: v for k, v in j.items() if "seconds" not in k and k != "real_time"}
+
+
+@needs_cli
+def test_track_trajectory_mpc_equals_cli(plan):
+    # The iteration budget makes the re-solves reproducible; a 0.25 s horizon keeps it to seconds.
+    # 2.5 s at 20 Hz: re-solves at 0, 0.05, ..., 2.5 s (51).
+    d, problem, traj, opt = plan
+    extra = ["--controller", "mpc", "--mpc-rate", "20", "--horizon", "0.25", "--mpc-budget", "iterations",
+             "--mpc-iterations", "8", "--hold", "0.5"]
+    s_cli, log_cli, out_cli = cli_track(d, problem, traj, *extra)
+    r = armopt.track_trajectory(str(problem), str(traj), controller="mpc", mpc_rate=20, horizon=0.25,
+                                mpc_budget="iterations", mpc_iterations=8, hold=0.5)
+    assert r.controller == "mpc" and r.gains is None
+    same(without_clock(r.summary["mpc"]), without_clock(s_cli["mpc"]), "summary.mpc")
+    same(without_clock(r.mpc), without_clock(s_cli["mpc"]), "mpc")
+    same({k: v for k, v in r.summary.items() if k != "mpc"}, {k: v for k, v in s_cli.items() if k != "mpc"})
+    assert r.mpc["ticks"] == 51 and r.mpc["budget"] == "iterations" and r.mpc["max_iterations"] == 8
+    assert r.mpc["iterations"]["total"] == s_cli["mpc"]["iterations"]["total"] > 0
+    assert r.mpc["overruns"] == s_cli["mpc"]["overruns"]
+    for key in ("median", "p95", "max"):
+        assert 0 < r.mpc["solve_seconds"][key] <= r.mpc["solve_seconds"]["max"]
+    r.to_csv(d / "py_mpc_log.csv")
+    assert (d / "py_mpc_log.csv").read_bytes() == log_cli
+    clocked = ("MPC ", "  solve time", "  CPU time", "  overruns")
+    assert [x for x in timeless(r.report()) if not x.startswith(clocked)] == \
+        [x for x in timeless(out_cli) if not x.startswith(clocked)]
+    assert armopt.track_trajectory(opt).mpc is None
+
+
 def test_track_trajectory_refusals(plan):
     d, problem, traj, opt = plan
-    with pytest.raises(ValueError, match="mpc.* is not available from Python yet"):
-        armopt.track_trajectory(opt, controller="mpc")
+    with pytest.raises(ValueError, match="mpc_rate, horizon, mpc_budget and mpc_iterations belong to controller mpc"):
+        armopt.track_trajectory(opt, horizon=0.5)
+    with pytest.raises(ValueError, match="mpc_budget: .* is neither wall-clock nor iterations"):
+        armopt.track_trajectory(opt, controller="mpc", mpc_budget="fast")
+    with pytest.raises(ValueError, match="threads 2: MPC runs its Monte Carlo plants serially"):
+        armopt.track_trajectory(opt, controller="mpc", monte_carlo=2, threads=2)
     with pytest.raises(ValueError, match="sigma_q and sigma_qd must be >= 0"):
         armopt.track_trajectory(opt, sigma_q=-1)
     with pytest.raises(ValueError, match="^q and r weigh"):
