@@ -5,6 +5,20 @@ include(GoogleTest)
 # suite needs and compiles about a third faster than -O3 (tests are half the build).
 set(ARMOPT_TEST_OPTIMIZATION -O1 CACHE STRING "Optimization flag of the test files (the libraries keep the build type's)")
 
+# The test files of a module compile in unity batches (ARMOPT_TEST_UNITY_BATCH files per
+# translation unit): a test file's own code is small, and most of its compile time went into the
+# GoogleTest, Eigen and nlohmann_json templates it shares with its neighbours, which a batch
+# instantiates once (four CLI test files: 52 s of compile CPU apart, 29 s together). The files of
+# a batch share one anonymous namespace, so a helper two files need goes in the module's shared
+# test header, and two helpers of one name are a compile error, never a silent merge. 0 compiles
+# one unit per file.
+set(ARMOPT_TEST_UNITY_BATCH 4 CACHE STRING "Test files per unity translation unit (0: one unit per file)")
+function(armopt_unity_tests target)
+  if(ARMOPT_TEST_UNITY_BATCH GREATER 0)
+    set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${ARMOPT_TEST_UNITY_BATCH})
+  endif()
+endfunction()
+
 # One test executable per module: every tests/<module>/test_*.cpp is part of it (a new file needs
 # no edit here). Tests run under ctest, one process per test case.
 function(armopt_module_tests module)
@@ -16,6 +30,7 @@ function(armopt_module_tests module)
   target_link_libraries(armopt_${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main armopt_warnings)
   target_compile_options(armopt_${module}_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
   armopt_precompile_headers(armopt_${module}_tests test ${ARMOPT_PCH_TEST})
+  armopt_unity_tests(armopt_${module}_tests)
   target_include_directories(armopt_${module}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(armopt_${module}_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -38,6 +53,7 @@ if(identification_test_sources)
   target_include_directories(armopt_identification_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(armopt_identification_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
   armopt_precompile_headers(armopt_identification_tests test ${ARMOPT_PCH_TEST})
+  armopt_unity_tests(armopt_identification_tests)
   target_compile_definitions(armopt_identification_tests PRIVATE
     ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
