@@ -12,10 +12,19 @@ set(ARMOPT_TEST_OPTIMIZATION -O1 CACHE STRING "Optimization flag of the test fil
 # a batch share one anonymous namespace, so a helper two files need goes in the module's shared
 # test header, and two helpers of one name are a compile error, never a silent merge. 0 compiles
 # one unit per file.
+# The files that instantiate ceres::Jet or Eigen's decompositions for themselves compile alone:
+# their cost is their own code, which a batch does not share, and batched they only make the
+# longest unit longer (the dynamics tests' Jet files together: 110 s against 59 s apart).
 set(ARMOPT_TEST_UNITY_BATCH 4 CACHE STRING "Test files per unity translation unit (0: one unit per file)")
+set(ARMOPT_TEST_UNITY_ALONE
+  dynamics/test_formulations.cpp dynamics/test_rnea_second_order.cpp dynamics/test_seed_errata.cpp
+  control/test_riccati.cpp control/test_kalman.cpp)
 function(armopt_unity_tests target)
   if(ARMOPT_TEST_UNITY_BATCH GREATER 0)
     set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE ${ARMOPT_TEST_UNITY_BATCH})
+    foreach(file IN LISTS ARMOPT_TEST_UNITY_ALONE)
+      set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/${file} PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+    endforeach()
   endif()
 endfunction()
 
