@@ -1,7 +1,9 @@
 // Problem files of `armopt optimize` (docs/formats.md, "Problem file"): the examples load with the values
 // they say, defaults and relative paths behave as documented, and every bad key or value is refused
 // with a message naming the key.
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -22,6 +24,7 @@ using json = nlohmann::json;
 using armopt::arm_optimal_control::ArmProblem;
 using armopt::arm_optimal_control::loadProblem;
 using armopt::arm_optimal_control::problemFromJson;
+using armopt::arm_optimal_control::problemToJson;
 
 std::string source(const std::string& rel) { return std::string(ARMOPT_SOURCE_DIR) + "/" + rel; }
 const std::string kProblems = source("examples/problems");
@@ -289,6 +292,188 @@ TEST(ProblemFile, RefusesAFileThatIsNotJson) {
   EXPECT_THROW(loadProblem(f.string()), std::invalid_argument);
   std::filesystem::remove(f);
   EXPECT_THROW(loadProblem("/no/such/problem.json"), std::invalid_argument);
+}
+
+// Round trips (problemToJson): every field equal bit for bit (-0.0 is not 0.0; NaN is NaN).
+bool sameBits(double a, double b) { return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b); }
+
+void expectSameBits(const Eigen::Ref<const Eigen::MatrixXd>& a, const Eigen::Ref<const Eigen::MatrixXd>& b,
+                    const std::string& what) {
+  ASSERT_EQ(a.rows(), b.rows()) << what;
+  ASSERT_EQ(a.cols(), b.cols()) << what;
+  for (Eigen::Index i = 0; i < a.size(); ++i)
+    EXPECT_TRUE(sameBits(a.data()[i], b.data()[i])) << what << "[" << i << "]: " << a.data()[i] << " vs " << b.data()[i];
+}
+
+void expectSameModel(const armopt::dynamics::Model& a, const armopt::dynamics::Model& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_TRUE(sameBits(a.gravity, b.gravity));
+  ASSERT_EQ(a.friction.size(), b.friction.size());
+  for (std::size_t k = 0; k < a.friction.size(); ++k) EXPECT_TRUE(sameBits(a.friction[k], b.friction[k])) << k;
+  ASSERT_EQ(a.links.size(), b.links.size());
+  for (std::size_t i = 0; i < a.links.size(); ++i) {
+    const auto &la = a.links[i], &lb = b.links[i];
+    const std::string l = "links[" + std::to_string(i) + "].";
+    EXPECT_TRUE(sameBits(la.density, lb.density)) << l << "density";
+    expectSameBits(la.size, lb.size, l + "size");
+    expectSameBits(la.axis, lb.axis, l + "axis");
+    expectSameBits(la.a, lb.a, l + "a");
+    expectSameBits(la.b, lb.b, l + "b");
+    expectSameBits(la.pin, lb.pin, l + "pin");
+    EXPECT_EQ(la.pin_given, lb.pin_given) << l;
+  }
+}
+
+// Every field of ArmProblem (model_source too unless told).
+void expectSameProblem(const ArmProblem& a, const ArmProblem& b, bool same_model_source = true) {
+  EXPECT_EQ(a.source, b.source);
+  if (same_model_source) {
+    EXPECT_EQ(a.model_source, b.model_source);
+  }
+  expectSameModel(a.model, b.model);
+  const auto &pa = a.problem, &pb = b.problem;
+  expectSameBits(pa.initial_state, pb.initial_state, "initial_state");
+  expectSameBits(pa.final_state, pb.final_state, "final_state");
+  EXPECT_TRUE(sameBits(pa.duration, pb.duration));
+  ASSERT_EQ(pa.free_time.has_value(), pb.free_time.has_value());
+  if (pa.free_time) {
+    EXPECT_TRUE(sameBits(pa.free_time->min, pb.free_time->min));
+    EXPECT_TRUE(sameBits(pa.free_time->max, pb.free_time->max));
+    EXPECT_TRUE(sameBits(pa.free_time->guess, pb.free_time->guess));
+  }
+  expectSameBits(pa.x_lower, pb.x_lower, "x_lower");
+  expectSameBits(pa.x_upper, pb.x_upper, "x_upper");
+  expectSameBits(pa.u_lower, pb.u_lower, "u_lower");
+  expectSameBits(pa.u_upper, pb.u_upper, "u_upper");
+  EXPECT_TRUE(sameBits(pa.cost.effort, pb.cost.effort));
+  EXPECT_TRUE(sameBits(pa.cost.time, pb.cost.time));
+  EXPECT_TRUE(sameBits(pa.cost.peak, pb.cost.peak));
+  expectSameBits(a.joint_force_limit, b.joint_force_limit, "joint_force_limit");
+  expectSameBits(a.joint_torque_limit, b.joint_torque_limit, "joint_torque_limit");
+  EXPECT_EQ(a.transcription.method, b.transcription.method);
+  EXPECT_EQ(a.transcription.intervals, b.transcription.intervals);
+  ASSERT_EQ(a.transcription.tolerance.has_value(), b.transcription.tolerance.has_value());
+  if (a.transcription.tolerance) {
+    EXPECT_TRUE(sameBits(*a.transcription.tolerance, *b.transcription.tolerance));
+  }
+  EXPECT_EQ(a.solver.name, b.solver.name);
+  EXPECT_EQ(a.solver.algorithm, b.solver.algorithm);
+  ASSERT_EQ(a.solver.tol.has_value(), b.solver.tol.has_value());
+  if (a.solver.tol) {
+    EXPECT_TRUE(sameBits(*a.solver.tol, *b.solver.tol));
+  }
+  EXPECT_EQ(a.solver.max_iter, b.solver.max_iter);
+  EXPECT_EQ(a.solver.hessian, b.solver.hessian);
+  EXPECT_EQ(a.initial_guess.file, b.initial_guess.file);
+}
+
+TEST(ProblemFile, ShippedProblemsRoundTripThroughTheWriter) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "armopt_problem_writer_test";
+  std::filesystem::create_directories(dir / "sub");
+  for (const char* name : {"swing_up", "min_torque", "swing_up_peak", "swing_up_min_time", "swing_up_load_limit"}) {
+    SCOPED_TRACE(name);
+    const ArmProblem p = loadProblem(kProblems + "/" + name + ".json");
+    // By path, relative to the directory it is read against: the file's own spelling.
+    const json j = problemToJson(p, {kProblems});
+    EXPECT_EQ(j["model"], "../models/arm3.json");
+    expectSameProblem(problemFromJson(j, p.source, kProblems), p);
+    // Read against the directory the problem holds its paths for (none: as stored).
+    expectSameProblem(problemFromJson(problemToJson(p), p.source, ""), p);
+    // Inline: the same model, no file named.
+    const json k = problemToJson(p, {"", true});
+    ASSERT_TRUE(k["model"].is_object());
+    const ArmProblem q = problemFromJson(k, p.source, "/elsewhere");
+    EXPECT_EQ(q.model_source, "inline");
+    expectSameProblem(q, p, false);
+    // saveProblem into another directory: the model path is rewritten relative to it.
+    const std::string out = (dir / "sub" / (std::string(name) + ".json")).string();
+    armopt::arm_optimal_control::saveProblem(p, out);
+    ArmProblem r = loadProblem(out);
+    EXPECT_EQ(r.source, out);
+    r.source = p.source;
+    expectSameProblem(r, p);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// Every optional key given, the model inline with a pin and per-joint friction, and numbers whose
+// shortest decimal form is long or unusual (0.1 + 0.2, 1/3, a subnormal, the largest double, -0.0).
+json unusualProblem() {
+  json j = valid();
+  j["model"]["friction"] = {0.1 + 0.2, 1.0 / 3.0, 0.0};
+  j["model"]["links"][1]["pin"] = {0.2, 0.0, 0.5};
+  j["model"]["links"][2]["density"] = std::nextafter(2700.0, 3000.0);
+  j["initial_state"] = {-0.0, -1.5707963267948966, 1e-300, 0.1, -2.0 / 3.0, 5e-324};
+  j["final_state"] = {1.5707963267948966, nullptr, std::nextafter(0.5, 1.0), nullptr, 0.0, nullptr};
+  j["duration"] = {{"min", 0.30000000000000004}, {"max", 6.02214076e23}};
+  j["bounds"] = {{"u", {{-20.000000000000004, 20}, nullptr, {nullptr, 8}}},
+                 {"q", {{-10, nullptr}, nullptr, {-1.7976931348623157e308, 1.7976931348623157e308}}},
+                 {"qd", {{-6, 6}, {-6.5, 6.25}, nullptr}},
+                 {"joint_force", {nullptr, 5e-324, 1e300}},
+                 {"joint_torque", {7.123456789012345, nullptr, nullptr}}};
+  j["cost"] = {{"effort", 1e-300}, {"time", 1.0 / 3.0}, {"peak", 0.0}};
+  j["transcription"] = {{"method", "trapezoidal"}, {"intervals", 4000}, {"tolerance", 2.2250738585072014e-308}};
+  j["solver"] = {{"name", "nlopt"}, {"algorithm", "AUGLAG"}, {"tol", 1e-13}, {"max_iter", 1000000000}};
+  j["initial_guess"] = {{"file", "../guesses/g.csv"}};
+  return j;
+}
+
+TEST(ProblemFile, AnUnusualProblemRoundTripsBitForBit) {
+  json ipopt = unusualProblem();
+  ipopt["solver"] = {{"name", "ipopt"}, {"hessian", "limited-memory"}, {"tol", 0.1}};
+  ipopt["transcription"] = {{"method", "hermite-simpson"}, {"intervals", 1}};
+  ipopt["duration"] = 1e-3;
+  for (const json& given : {unusualProblem(), ipopt}) {
+    const ArmProblem p = parse(given);
+    const json j = problemToJson(p, {"/some/dir"});
+    const ArmProblem q = parse(j);
+    expectSameProblem(q, p);
+    EXPECT_EQ(problemToJson(q, {"/some/dir"}), j);  // the written form is a fixed point
+    EXPECT_EQ(j["model"], given["model"]);          // inline stays inline, numbers as given
+    EXPECT_EQ(j["initial_state"], given["initial_state"]);
+    EXPECT_EQ(j["final_state"], given["final_state"]);
+    EXPECT_EQ(j["bounds"]["u"], given["bounds"]["u"]);
+    EXPECT_EQ(j["bounds"]["q"], given["bounds"]["q"]);
+    EXPECT_EQ(j["bounds"]["joint_force"], given["bounds"]["joint_force"]);
+    EXPECT_EQ(j["initial_guess"], given["initial_guess"]);
+    // From the text, as a file carries it.
+    expectSameProblem(problemFromJson(json::parse(j.dump(2)), "P.json", "/some/dir"), p);
+  }
+  const ArmProblem p = parse(unusualProblem());
+  EXPECT_TRUE(std::signbit(p.problem.initial_state(0)));
+  EXPECT_EQ(p.problem.initial_state(5), 5e-324);
+  EXPECT_EQ(p.initial_guess.file, "/some/guesses/g.csv");
+}
+
+TEST(ProblemFile, TheWriterRefusesWhatTheFormatCannotSay) {
+  const auto refused = [](const ArmProblem& p, const std::string& key) {
+    try {
+      problemToJson(p);
+      ADD_FAILURE() << "wrote a problem the format cannot state (" << key << ")";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("problemToJson: " + key + ":"), std::string::npos) << e.what();
+    }
+  };
+  json free = valid();
+  free["duration"] = {{"min", 1.0}, {"max", 4.0}};
+  ArmProblem p = parse(free);
+  p.problem.free_time->guess = 2.0;
+  refused(p, "duration");
+  p = parse(valid());
+  p.solver.hessian = armopt::optimal_control::HessianMode::GaussNewton;
+  refused(p, "solver.hessian");
+  p = parse(valid());
+  p.problem.u_lower(1) = std::numeric_limits<double>::quiet_NaN();
+  refused(p, "bounds.u[1][0]");
+  p = parse(valid());
+  p.problem.u_upper(2) = -std::numeric_limits<double>::infinity();
+  refused(p, "bounds.u[2][1]");
+  p = parse(valid());
+  p.problem.final_state(3) = std::numeric_limits<double>::infinity();
+  refused(p, "final_state[3]");
+  p = parse(valid());
+  p.joint_torque_limit.resize(2);
+  refused(p, "bounds.joint_torque");
 }
 
 }  // namespace

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "armopt/core/io.hpp"
+#include "armopt/core/json.hpp"
 #include "armopt/core/json_reader.hpp"
 #include "armopt/dynamics/limits.hpp"
 
@@ -216,7 +218,143 @@ void parseInitialGuess(const JsonReader& r, const json& jg, const std::string& b
   }
 }
 
+// Writing (problemToJson): the reader's keys and conventions, the other way round.
+
+[[noreturn]] void refuse(const std::string& key, const std::string& what) {
+  throw std::invalid_argument("problemToJson: " + key + ": " + what);
+}
+
+// A value the format holds as a number.
+json finite(double v, const std::string& key) {
+  if (!std::isfinite(v)) refuse(key, "is " + core::formatNumber(v) + "; a problem file holds a finite number here");
+  return core::jsonNumber(v);
+}
+
+// One side of a bound: its infinity (`open`) is null.
+json side(double v, double open, const std::string& key) { return v == open ? json(nullptr) : finite(v, key); }
+
+json writeBox(const Eigen::Ref<const Eigen::VectorXd>& lower, const Eigen::Ref<const Eigen::VectorXd>& upper,
+              const std::string& key) {
+  json a = json::array();
+  for (Eigen::Index i = 0; i < lower.size(); ++i) {
+    const std::string k = indexKey(key, static_cast<int>(i));
+    if (lower(i) == -kInf && upper(i) == kInf)
+      a.push_back(nullptr);
+    else
+      a.push_back(json::array({side(lower(i), -kInf, k + "[0]"), side(upper(i), kInf, k + "[1]")}));
+  }
+  return a;
+}
+
+json writeLimits(const Eigen::VectorXd& v, const std::string& key) {
+  json a = json::array();
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(side(v(i), kInf, indexKey(key, static_cast<int>(i))));
+  return a;
+}
+
+void requireSize(const Eigen::VectorXd& v, Eigen::Index size, const std::string& key) {
+  if (v.size() != size)
+    refuse(key, std::to_string(v.size()) + " entries; the model's joints need " + std::to_string(size));
+}
+
+// A stored path (resolved when read: absolute, or relative to the current directory) relative to
+// base_dir, so that resolve(base_dir, result) names the same file. Where no relative path exists
+// (one absolute, the other not; a base_dir climbing above the path) the absolute path.
+std::string writePath(const std::string& path, const std::string& base_dir) {
+  namespace fs = std::filesystem;
+  if (base_dir.empty()) return path;
+  const fs::path p = fs::path(path).lexically_normal(), base = fs::path(base_dir).lexically_normal();
+  if (p.is_absolute() != base.is_absolute()) return fs::absolute(p).lexically_normal().string();
+  const fs::path rel = p.lexically_relative(base);
+  return rel.empty() ? fs::absolute(p).lexically_normal().string() : rel.string();
+}
+
+json writeDuration(const optimal_control::Problem& pr) {
+  if (!pr.free_time) return finite(pr.duration, "duration");
+  if (!std::isnan(pr.free_time->guess))
+    refuse("duration", "a free final time's guess (" + core::formatNumber(pr.free_time->guess) +
+                           " s) has no key in a problem file; leave it NaN (the midpoint of [min, max])");
+  return {{"min", finite(pr.free_time->min, "duration.min")}, {"max", finite(pr.free_time->max, "duration.max")}};
+}
+
+json writeBounds(const ArmProblem& ap, int n) {
+  const optimal_control::Problem& pr = ap.problem;
+  json jb = json::object();
+  if (pr.u_lower.size() || pr.u_upper.size()) {
+    requireSize(pr.u_lower, n, "bounds.u (lower)");
+    requireSize(pr.u_upper, n, "bounds.u (upper)");
+    jb["u"] = writeBox(pr.u_lower, pr.u_upper, "bounds.u");
+  }
+  if (pr.x_lower.size() || pr.x_upper.size()) {
+    requireSize(pr.x_lower, 2 * n, "bounds.q, bounds.qd (lower)");
+    requireSize(pr.x_upper, 2 * n, "bounds.q, bounds.qd (upper)");
+    jb["q"] = writeBox(pr.x_lower.head(n), pr.x_upper.head(n), "bounds.q");
+    jb["qd"] = writeBox(pr.x_lower.tail(n), pr.x_upper.tail(n), "bounds.qd");
+  }
+  if (ap.joint_force_limit.size()) {
+    requireSize(ap.joint_force_limit, n, "bounds.joint_force");
+    jb["joint_force"] = writeLimits(ap.joint_force_limit, "bounds.joint_force");
+  }
+  if (ap.joint_torque_limit.size()) {
+    requireSize(ap.joint_torque_limit, n, "bounds.joint_torque");
+    jb["joint_torque"] = writeLimits(ap.joint_torque_limit, "bounds.joint_torque");
+  }
+  return jb;
+}
+
+// The settings of the other solver (nlopt's algorithm for ipopt, ipopt's hessian for nlopt) are not
+// written: the reader refuses them there, and neither solver reads them.
+json writeSolver(const SolverSettings& s) {
+  json js = {{"name", std::string(solverName(s.name))}};
+  if (s.name == Solver::Nlopt) js["algorithm"] = s.algorithm;
+  if (s.tol) js["tol"] = finite(*s.tol, "solver.tol");
+  if (s.max_iter) js["max_iter"] = *s.max_iter;
+  if (s.name == Solver::Ipopt) {
+    if (s.hessian == optimal_control::HessianMode::GaussNewton)
+      refuse("solver.hessian", "gauss-newton (an MPC setting) has no problem-file spelling; use exact or limited-memory");
+    js["hessian"] = std::string(optimal_control::hessianModeName(s.hessian));
+  }
+  return js;
+}
+
 }  // namespace
+
+json problemToJson(const ArmProblem& ap, const ProblemJsonOptions& options) {
+  const int n = ap.joints();
+  const optimal_control::Problem& pr = ap.problem;
+  json j;
+  const bool inline_model = options.inline_model || ap.model_source.empty() || ap.model_source == "inline";
+  j["model"] = inline_model ? dynamics::modelToJson(ap.model) : json(writePath(ap.model_source, options.base_dir));
+  requireSize(pr.initial_state, 2 * n, "initial_state");
+  json x0 = json::array(), xf = json::array();
+  for (int i = 0; i < 2 * n; ++i) x0.push_back(finite(pr.initial_state(i), indexKey("initial_state", i)));
+  j["initial_state"] = x0;
+  if (pr.final_state.size()) requireSize(pr.final_state, 2 * n, "final_state");
+  for (int i = 0; i < 2 * n; ++i) {
+    const double v = pr.final_state.size() ? pr.final_state(i) : kNaN;
+    xf.push_back(std::isnan(v) ? json(nullptr) : finite(v, indexKey("final_state", i)));
+  }
+  j["final_state"] = xf;
+  j["duration"] = writeDuration(pr);
+  j["bounds"] = writeBounds(ap, n);
+  j["cost"] = {{"effort", finite(pr.cost.effort, "cost.effort")},
+               {"time", finite(pr.cost.time, "cost.time")},
+               {"peak", finite(pr.cost.peak, "cost.peak")}};
+  json jt = {{"method", std::string(optimal_control::Transcription::methodName(ap.transcription.method))},
+             {"intervals", ap.transcription.intervals}};
+  if (ap.transcription.tolerance) jt["tolerance"] = finite(*ap.transcription.tolerance, "transcription.tolerance");
+  j["transcription"] = jt;
+  j["solver"] = writeSolver(ap.solver);
+  j["initial_guess"] = ap.initial_guess.linear() ? json("linear")
+                                                 : json{{"file", writePath(ap.initial_guess.file, options.base_dir)}};
+  return j;
+}
+
+void saveProblem(const ArmProblem& problem, const std::string& path) {
+  ProblemJsonOptions o;
+  o.base_dir = std::filesystem::path(path).parent_path().string();
+  core::writeFileAtomically(path, problemToJson(problem, o).dump(2) + "\n");
+}
 
 bool ArmProblem::hasLoadLimits() const {
   for (Eigen::Index i = 0; i < joint_force_limit.size(); ++i)

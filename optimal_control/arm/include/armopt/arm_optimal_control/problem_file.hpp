@@ -1,5 +1,5 @@
 // Problem files of `armopt optimize` (docs/formats.md, "Problem file"): JSON in, an arm trajectory
-// optimization problem out, every key checked.
+// optimization problem out, every key checked; and back out (problemToJson, saveProblem).
 //
 //   {
 //     "model": "../models/arm3.json",            path relative to the problem file, or an object
@@ -93,5 +93,31 @@ ArmProblem loadProblem(const std::string& path);
 /// The same from JSON in memory; relative paths are resolved against base_dir; source names the
 /// problem in messages.
 ArmProblem problemFromJson(const nlohmann::json& j, const std::string& source, const std::string& base_dir);
+
+struct ProblemJsonOptions {
+  /// The directory the JSON will be read against (problemFromJson's base_dir, a file's directory):
+  /// the model's and the guess's paths are written relative to it. Empty (the default): as the
+  /// problem holds them (resolved when read: absolute, or relative to the current directory),
+  /// which problemFromJson with an empty base_dir reads back unchanged.
+  std::string base_dir;
+  /// The model object inline even when it came from a file: the JSON then stands alone (a pickle,
+  /// a problem sent to another machine) and no longer follows edits of the file. Off by default:
+  /// a problem written beside its model keeps referring to it, as the user's file did.
+  bool inline_model = false;
+};
+
+/// The problem as a problem file (docs/formats.md, "Problem file"), every setting explicit: the
+/// final state (null = free), the duration or {min, max}, bounds u, q and qd per joint (null
+/// joint = unbounded, null side = open) and the joint-load limits, the three cost weights,
+/// the transcription, the solver's settings (its tol and max_iter only when set) and the
+/// initial guess. The model by its path (ProblemJsonOptions), inline when it came inline. Numbers
+/// go through core::jsonNumber, as in every JSON armopt writes: nlohmann_json prints a double in a
+/// form that reads back to the same double, so
+/// problemFromJson(problemToJson(p, {dir}), p.source, dir) equals p bit for bit. Refuses (std::
+/// invalid_argument naming the key) what the format cannot state: a free-time guess, the
+/// Gauss-Newton Hessian, a NaN or an infinity anywhere but the open side of a bound or limit.
+nlohmann::json problemToJson(const ArmProblem& problem, const ProblemJsonOptions& options = {});
+/// Writes problemToJson(problem, {the file's directory}) whole or not at all (2-space indent).
+void saveProblem(const ArmProblem& problem, const std::string& path);
 
 }  // namespace armopt::arm_optimal_control
