@@ -44,18 +44,21 @@ success == False.
 Threads: the GIL is released in simulate, optimize, identify, design_excitation, lqr,
 design_tvlqr, track, monte_carlo, track_trajectory, region_of_attraction, final_deviations and the
 Riccati solvers, so they run in parallel from Python threads, each call on its own workspace. Two
-exceptions: optimize calls and track_trajectory(controller="mpc") runs serialise on one lock
-(Ipopt with Debian's sequential MUMPS is not thread-safe; an MPC Monte Carlo runs its plants
-serially), and a DifferentiableStep or a PeriodMap object holds its own workspace: use one per
-thread. optimize's parallel starts fork processes; from Python threads=1 is the default (forking a
+exceptions: optimize calls and track_trajectory(controller="mpc") runs serialise on one lock,
+ipopt_lock (Ipopt with Debian's sequential MUMPS is not thread-safe; an MPC Monte Carlo runs its
+plants serially), and a DifferentiableStep or a PeriodMap object holds its own workspace: use one
+per thread. ipopt_lock.locked() says whether a solve holds it, ipopt_lock.waiting how many threads
+wait for it; `with armopt.ipopt_lock:` holds it (re-entrant: optimize may be called inside) around
+code of your own that must not run beside an armopt solve. optimize's parallel starts fork processes; from Python threads=1 is the default (forking a
 multithreaded interpreter is risky), ask for more with threads=.
 
 Pickling (pickle, copy.deepcopy, multiprocessing): Model, DifferentiableStep and PeriodMap (their
 model and options; a new workspace), and the results ConstraintDynamics, Energy, Kinematics,
 SimulationLog, Excitation, LqrDesign, RegionOfAttraction(Options), RiccatiSolution, Tvlqr,
-ClosedLoopLog, ClosedLoopResult, MonteCarloResult and Fit (with its log), field for field.
-OptimizeResult, TrackingReference and TrackResult are not picklable (they hold a problem or a
-mesh): send their .summary / .json, or their files, instead.
+ClosedLoopLog, ClosedLoopResult, MonteCarloResult, Fit (with its log), OptimizeResult,
+TrackingReference and TrackResult, field for field. The last three carry their problem as its
+problem-file JSON with the model inline (no file is read when unpickling); a TrackingReference and
+a TrackResult also the trajectory and rate, from which the reference is rebuilt bit for bit.
 
 Interpreter: the module is built for one Python (CMake's Python3_EXECUTABLE, by default Debian's
 /usr/bin/python3 with python3-numpy). Another interpreter of the same version that has no NumPy
@@ -101,6 +104,7 @@ from ._armopt import (  # noqa: F401
     RegionOfAttractionOptions,
     RiccatiSolution,
     SimulationLog,
+    SolverLock,
     TrackResult,
     TrackingReference,
     Tvlqr,
@@ -119,6 +123,7 @@ from ._armopt import (  # noqa: F401
     forward_kinematics,
     identify,
     inverse_dynamics,
+    ipopt_lock,
     kinetic_energy,
     linear_quadratic_regulator,
     lqr,

@@ -107,5 +107,6 @@ py::tuple pickleState(py::handle state, std::size_t fields, const char* type);
 void bindDynamics(py::module_& m);
 void bindPlanning(py::module_& m);
 void bindControl(py::module_& m);
+void bindResults(py::module_& m);
 
 }  // namespace armopt::python

@@ -24,6 +24,7 @@
 #include "armopt/control/tvlqr.hpp"
 #include "armopt/core/io.hpp"
 #include "results.hpp"
+#include "track_result.hpp"
 
 namespace armopt::python {
 
@@ -33,12 +34,6 @@ namespace ac = armopt::control;
 namespace aoc = armopt::arm_optimal_control;
 using ReferencePtr = std::shared_ptr<const ac::TrackingReference>;
 using TvlqrPtr = std::shared_ptr<ac::Tvlqr>;  // the holder of the Python object (immutable there)
-
-// A reference and the problem it belongs to (kept alive with it).
-struct ReferenceHandle {
-  std::shared_ptr<const aoc::ArmProblem> problem;
-  ReferencePtr reference;
-};
 
 // Matrices per tick as one (count, rows, cols) array.
 py::array_t<double> stack(const std::vector<Eigen::MatrixXd>& ms) {
@@ -238,12 +233,6 @@ std::string pythonOptionNames(const std::string& message) {
   return out;
 }
 
-// control::track's result with the problem it tracked (for the reference it hands out).
-struct TrackHandle {
-  std::shared_ptr<const aoc::ArmProblem> problem;
-  ac::TrackResult result;
-};
-
 // The plan of track_trajectory: an OptimizeResult (its problem and trajectory), or a problem (path,
 // dict or JSON text) with its trajectory (a CSV path or an OptimizeResult).
 std::pair<std::shared_ptr<const aoc::ArmProblem>, optimal_control::Trajectory> trackPlan(py::handle plan,
@@ -277,25 +266,6 @@ std::optional<ac::PlantSpread> spreadArgument(py::handle spread) {
 }
 
 // Pickled states (common.hpp, pickleState): every field, so that a round trip is exact.
-py::tuple dopri5State(const core::Dopri5Options& o) {
-  return py::make_tuple(o.rtol, o.atol, o.safety, o.min_factor, o.max_factor, o.beta, o.initial_step, o.max_step,
-                        o.max_steps);
-}
-core::Dopri5Options dopri5FromState(py::handle state) {
-  const py::tuple t = pickleState(state, 9, "Dopri5Options");
-  core::Dopri5Options o;
-  o.rtol = t[0].cast<double>();
-  o.atol = t[1].cast<double>();
-  o.safety = t[2].cast<double>();
-  o.min_factor = t[3].cast<double>();
-  o.max_factor = t[4].cast<double>();
-  o.beta = t[5].cast<double>();
-  o.initial_step = t[6].cast<double>();
-  o.max_step = t[7].cast<double>();
-  o.max_steps = t[8].cast<long>();
-  return o;
-}
-
 py::tuple equilibriumLqrState(const ac::EquilibriumLqr& l) {
   return py::make_tuple(l.x_equilibrium, l.u_equilibrium, l.period, l.A, l.B, l.A_d, l.B_d, l.K, l.S,
                         l.closed_loop_eigenvalues, l.riccati_residual);
@@ -629,24 +599,25 @@ void bindTrackingReference(py::module_& m) {
             r.reference->control(t, u);
             return u;
           },
-          py::arg("t"), "The control interpolant at t (s), u_hold past T (N m).");
+          py::arg("t"), "The control interpolant at t (s), u_hold past T (N m).")
+      .def(py::pickle(&referenceState, &referenceFromState));  // results.inc
 
   m.def(
       "tracking_reference",
       [](py::object plan, py::object trajectory, double rate) {
         auto h = std::make_shared<ReferenceHandle>();
         ac::ReferenceOptions o;
-        o.rate = rate;
+        o.rate = h->rate = rate;
         if (py::isinstance<OptimizeResult>(plan)) {
           const OptimizeResult& r = plan.cast<const OptimizeResult&>();
           h->problem = r.problem;
-          h->reference = std::make_shared<const ac::TrackingReference>(ac::armReference(*r.problem, r.report.result.trajectory, o));
+          h->trajectory = r.report.result.trajectory;
         } else {
           h->problem = std::make_shared<const aoc::ArmProblem>(aoc::loadProblem(pathArgument(plan, "plan")));
           if (trajectory.is_none()) throw py::value_error("trajectory: a problem path needs its trajectory CSV");
-          const auto tr = aoc::readTrajectory(pathArgument(trajectory, "trajectory"), h->problem->joints());
-          h->reference = std::make_shared<const ac::TrackingReference>(ac::armReference(*h->problem, tr, o));
+          h->trajectory = aoc::readTrajectory(pathArgument(trajectory, "trajectory"), h->problem->joints());
         }
+        h->reference = std::make_shared<const ac::TrackingReference>(ac::armReference(*h->problem, h->trajectory, o));
         return h;
       },
       py::arg("plan"), py::arg("trajectory") = py::none(), py::arg("rate") = 100.0,
@@ -1116,6 +1087,8 @@ void bindTrackResult(py::module_& m) {
             auto r = std::make_shared<ReferenceHandle>();
             r->problem = h.problem;
             r->reference = h.result.reference;
+            r->trajectory = h.trajectory;
+            r->rate = h.rate;
             return r;
           },
           "The tracking reference at the rate (TrackingReference).")
@@ -1154,7 +1127,8 @@ void bindTrackResult(py::module_& m) {
               throw py::value_error(pythonOptionNames(e.what()));
             }
           },
-          py::arg("path"), "Writes the TVLQR gains, CSV or JSON by the extension (`--gains-out`).");
+          py::arg("path"), "Writes the TVLQR gains, CSV or JSON by the extension (`--gains-out`).")
+      .def(py::pickle(&trackState, &trackFromState));  // results.inc
 }
 
 // `armopt track` as one call (track.hpp).
@@ -1171,6 +1145,8 @@ void bindTrack(py::module_& m) {
         auto out = std::make_shared<TrackHandle>();
         auto [problem, traj] = trackPlan(plan, trajectory);
         out->problem = problem;
+        out->trajectory = traj;
+        out->rate = rate;
         ModelPtr plant_model;
         if (py::isinstance<ModelHandle>(plant))
           plant_model = plant.cast<ModelPtr>();
@@ -1208,7 +1184,7 @@ void bindTrack(py::module_& m) {
         const dynamics::Model& p = plant_model ? *plant_model->model : problem->model;
         py::gil_scoped_release release;
         // MPC re-solves with Ipopt: serialised with optimize() (results.hpp, optimizeLock).
-        std::unique_lock<std::mutex> lock(optimizeLock(), std::defer_lock);
+        std::unique_lock<SolverLock> lock(optimizeLock(), std::defer_lock);
         if (o.controller == ac::TrackController::Mpc) lock.lock();
         try {
           out->result = ac::track(*problem, traj, p, o);

@@ -1,5 +1,6 @@
 // The _armopt extension module: argument conversion (common.hpp), exception translation and the
-// module definition. The API itself is bound in dynamics.cpp, planning.cpp and control.cpp.
+// module definition. The API itself is bound in dynamics.cpp, planning.cpp and control.cpp (and the
+// Ipopt lock in results.inc, beside the results' pickled states).
 #include "common.hpp"
 
 #include <nlohmann/json.hpp>
@@ -142,4 +143,5 @@ PYBIND11_MODULE(_armopt, m) {
   ap::bindDynamics(m);
   ap::bindPlanning(m);
   ap::bindControl(m);
+  ap::bindResults(m);
 }

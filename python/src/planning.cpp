@@ -1,13 +1,13 @@
 // Bindings of trajectory optimization (optimal_control/arm/include/armopt/arm_optimal_control/
 // optimize.hpp) and identification (identification/include/armopt/identification/estimator.hpp,
-// fit_file.hpp, excite.hpp): optimize, identify, design_excitation.
+// fit_file.hpp, excite.hpp): optimize, identify, design_excitation; with results.inc, the pickled
+// states of OptimizeResult, TrackingReference and TrackResult and armopt.ipopt_lock.
 #include "common.hpp"
 
 #include <glog/logging.h>
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
-#include <mutex>
 
 #include "armopt/arm_optimal_control/optimize.hpp"
 #include "armopt/arm_optimal_control/problem_file.hpp"
@@ -30,11 +30,6 @@ namespace aoc = armopt::arm_optimal_control;
 namespace ai = armopt::identification;
 
 }  // namespace
-
-std::mutex& optimizeLock() {
-  static std::mutex m;
-  return m;
-}
 
 aoc::ArmProblem problemArgument(py::handle problem) {
   if (py::isinstance<py::dict>(problem))
@@ -315,7 +310,8 @@ void bindOptimize(py::module_& m) {
           [](const OptimizeResult& r, py::object path) {
             core::writeFileAtomically(pathArgument(path, "path"), aoc::summaryJson(*r.problem, r.report).dump(2) + "\n");
           },
-          py::arg("path"), "Writes the summary JSON as `armopt optimize --summary`.");
+          py::arg("path"), "Writes the summary JSON as `armopt optimize --summary`.")
+      .def(py::pickle(&optimizeResultState, &optimizeResultFromState));  // results.inc
 
   m.def(
       "optimize",
@@ -342,7 +338,7 @@ void bindOptimize(py::module_& m) {
           }
         }
         py::gil_scoped_release release;
-        const std::lock_guard<std::mutex> lock(optimizeLock());
+        const std::lock_guard<SolverLock> lock(optimizeLock());
         out->report = aoc::optimize(*out->problem, o);
         return out;
       },
@@ -357,8 +353,8 @@ guesses tried (the best successful one is kept); threads: starts solved at once,
 process (default 1: forking a multithreaded interpreter is risky; 0 = every core); seed: of the
 perturbed starts; ipopt: extra Ipopt options {name: value}; guess: a trajectory CSV to start from
 (its .duals.json beside it is used when it fits). A failed solve returns success == False. The
-GIL is released; calls from several threads run one at a time (Ipopt with sequential MUMPS is not
-thread-safe).)");
+GIL is released; calls from several threads run one at a time, on armopt.ipopt_lock (Ipopt with
+sequential MUMPS is not thread-safe). The result pickles.)");
 }
 
 // identify and its fit.
@@ -514,3 +510,6 @@ void bindPlanning(py::module_& m) {
 }
 
 }  // namespace armopt::python
+
+// The pickled states of the results that carry a problem, and the Ipopt lock (results.hpp).
+#include "results.inc"  // NOLINT(build/include): part of this unit, see its first lines

@@ -1,8 +1,10 @@
 // Result objects shared by the binding units (planning.cpp makes them, control.cpp reads them).
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <mutex>
+#include <thread>
 
 #include <pybind11/pybind11.h>
 
@@ -13,6 +15,8 @@
 #include "armopt/identification/log.hpp"
 
 namespace armopt::python {
+
+namespace py = pybind11;
 
 // optimize(): the problem it solved (for the summary, the files and a tracking reference).
 struct OptimizeResult {
@@ -25,8 +29,36 @@ struct OptimizeResult {
 arm_optimal_control::ArmProblem problemArgument(pybind11::handle problem);
 
 // Ipopt with Debian's sequential MUMPS keeps global state: one solve at a time per process.
-// optimize() and track_trajectory(controller="mpc") take it (planning.cpp defines it).
-std::mutex& optimizeLock();
+// optimize() and track_trajectory(controller="mpc") take this lock (with the GIL released), and
+// Python sees it as armopt.ipopt_lock (results.inc): a user can hold it around calls of their own
+// and a test can see who waits for it. Recursive, so that a thread holding it from Python can
+// still call optimize(); `waiting` counts the threads inside lock() that do not hold it yet.
+class SolverLock {
+ public:
+  void lock();
+  bool try_lock();
+  void unlock();
+  bool locked() const { return depth_.load() > 0; }
+  int waiting() const { return waiting_.load(); }
+  bool heldByThisThread() const { return depth_.load() > 0 && owner_.load() == std::this_thread::get_id(); }
+
+ private:
+  void acquired();
+  std::recursive_mutex mutex_;
+  std::atomic<int> waiting_{0}, depth_{0};
+  std::atomic<std::thread::id> owner_{};
+};
+SolverLock& optimizeLock();
+
+// Pickled states (results.inc; common.hpp, pickleState): every field. The problem travels as its
+// problem-file JSON with the model inline (problemToJson: exact; no file is read on unpickling)
+// plus its source and model_source strings.
+py::tuple problemState(const arm_optimal_control::ArmProblem& problem);
+arm_optimal_control::ArmProblem problemFromState(py::handle state);
+py::tuple optimizeResultState(const OptimizeResult& result);
+std::shared_ptr<OptimizeResult> optimizeResultFromState(const py::tuple& state);
+py::tuple trajectoryState(const optimal_control::Trajectory& trajectory);
+optimal_control::Trajectory trajectoryFromState(py::handle state);
 
 // identify(): the fit with the log and names it was made from (for the fit JSON).
 struct FitHandle {

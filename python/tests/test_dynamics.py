@@ -219,7 +219,7 @@ def test_stubs_and_docstrings_cover_the_module():
     import re
     import armopt._armopt as ext
     stub = open(os.path.join(os.path.dirname(armopt.__file__), "_armopt.pyi")).read()
-    stubbed = set(re.findall(r"^(?:def|class) (\w+)", stub, re.M))
+    stubbed = {a or b for a, b in re.findall(r"^(?:(?:def|class) (\w+)|(\w+): )", stub, re.M)}  # and attributes
     public = {n for n in dir(ext) if not n.startswith("_")}
     assert public == stubbed, (public - stubbed, stubbed - public)
     for name in public:

@@ -148,3 +148,82 @@ def test_fit_round_trip(tmp_path):
         assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
     with pytest.raises(ValueError, match="Fit.__setstate__"):
         armopt.Fit.__new__(armopt.Fit).__setstate__((1, 2))
+
+
+def small_problem(intervals=10, **changes):
+    """min_torque.json made short: 1 s rest to rest on 10 intervals (a fraction of a second to solve)."""
+    with open(os.path.join(SRC, "examples", "problems", "min_torque.json")) as f:
+        d = json.load(f)
+    d["model"] = ARM3
+    d["transcription"]["intervals"] = intervals
+    d["duration"] = 1.0
+    d["final_state"] = [0.5, 0.0, 0.5, 0, 0, 0]
+    d.update(changes)
+    return d
+
+
+def same_files(write_a, write_b, path_a, path_b):
+    write_a(path_a)
+    write_b(path_b)
+    assert path_a.read_bytes() == path_b.read_bytes()
+
+
+def test_optimize_result_round_trip(tmp_path, monkeypatch):
+    # refined (mesh, history), from a file with the model by path, and from a dict in another directory
+    d = small_problem()
+    d["transcription"]["tolerance"] = 1e-4
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(d))
+    refined = armopt.optimize(str(path))
+    assert refined.summary["refinements"] > 0 and refined.summary["problem"] == str(path)
+    for r in (refined, armopt.optimize(small_problem(cost={"effort": 1.0, "peak": 0.1}))):
+        back = round_trip(r)  # every attribute: the arrays exactly, the summary dict, the warnings
+        assert back.report() == r.report() and back.summary == r.summary
+        same_files(r.to_csv, back.to_csv, tmp_path / "a.csv", tmp_path / "b.csv")
+        assert (tmp_path / "a.duals.json").read_bytes() == (tmp_path / "b.duals.json").read_bytes()
+        same_files(r.write_summary, back.write_summary, tmp_path / "a.json", tmp_path / "b.json")
+        # what is made from it is what the original makes, and the reference pickles too
+        ref = armopt.tracking_reference(r, rate=120)
+        np.testing.assert_array_equal(armopt.tracking_reference(back, rate=120).u_ff, ref.u_ff)
+        assert round_trip(ref).control(0.37).tolist() == ref.control(0.37).tolist()
+    # The problem travels with its model inline: nothing is read back, from any directory.
+    (tmp_path / "models").mkdir()
+    (tmp_path / "models" / "m.json").write_text(armopt.Model.load(ARM3).to_json())
+    monkeypatch.chdir(tmp_path)
+    r = armopt.optimize(small_problem(model="models/m.json"))
+    data = pickle.dumps(r)
+    os.remove(tmp_path / "models" / "m.json")
+    monkeypatch.chdir(SRC)
+    back = pickle.loads(data)
+    assert back.summary == r.summary and back.report() == r.report()
+    with pytest.raises(ValueError, match="OptimizeResult.__setstate__"):
+        armopt.OptimizeResult.__new__(armopt.OptimizeResult).__setstate__((1, 2, 3))
+
+
+def test_track_result_round_trip(tmp_path):
+    plan = armopt.optimize(small_problem(intervals=20))
+    assert plan.success
+    plant = armopt.Model.load(ARM3).with_parameters(densities=[2900, 2800, 2650], friction=0.12)
+    runs = [
+        # gains, a Monte Carlo batch, sensor noise
+        armopt.track_trajectory(plan, plant=plant, monte_carlo=3, sigma_q=1e-3, seed=4, threads=1, hold=0.3),
+        # the Kalman filter's options
+        armopt.track_trajectory(plan, sense="q", sigma_q=1e-3, kalman_sigma_u=1.5, hold=0.3),
+        # MPC: its statistics and options (the iterations budget: reproducible)
+        armopt.track_trajectory(plan, controller="mpc", mpc_rate=20, horizon=0.25, mpc_budget="iterations",
+                                mpc_iterations=5, hold=0.2),
+        armopt.track_trajectory(plan, controller="pd", kp=[40, 40, 20], hold=0.2),
+    ]
+    assert runs[0].monte_carlo is not None and runs[1].summary["sense"] == "q" and runs[2].mpc is not None
+    for run in runs:
+        back = round_trip(run)  # nominal, gains, monte_carlo, reference, mpc, summary: field for field
+        assert back.summary == run.summary and back.report() == run.report() and back.mpc == run.mpc
+        same_files(run.to_csv, back.to_csv, tmp_path / "a.csv", tmp_path / "b.csv")
+        same_files(run.write_summary, back.write_summary, tmp_path / "a.json", tmp_path / "b.json")
+        if run.gains is not None:
+            same_files(run.write_gains, back.write_gains, tmp_path / "ga.csv", tmp_path / "gb.csv")
+        ref, ref_back = run.reference, round_trip(back.reference)
+        np.testing.assert_array_equal(ref_back.x_ref, ref.x_ref)
+        assert ref_back.control(0.123).tolist() == ref.control(0.123).tolist()
+    with pytest.raises(ValueError, match="TrackResult.__setstate__"):
+        armopt.TrackResult.__new__(armopt.TrackResult).__setstate__(())
