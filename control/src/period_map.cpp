@@ -21,7 +21,7 @@ namespace armopt::control {
 
 struct ArmVariationalRhs::Workspace {
   dynamics::Data data;
-  dynamics::InverseDynamicsDerivatives derivatives;
+  dynamics::RneaDerivativeWorkspace<double> derivatives;
   Eigen::MatrixXd M, L;        // mass matrix, its Cholesky factor (lower)
   Eigen::VectorXd inv_diag;    // 1 / L(i, i)
   Eigen::MatrixXd dtau;        // n x 2n: dtau_ID / d(q, qd) at qdd
@@ -90,7 +90,7 @@ ArmVariationalRhs& ArmVariationalRhs::operator=(ArmVariationalRhs&&) noexcept = 
 
 void ArmVariationalRhs::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, const Eigen::Ref<const Eigen::VectorXd>& u,
                                  Eigen::Ref<Eigen::VectorXd> zdot) {
-  const int n = n_, nx = 2 * n;
+  const int n = n_;
   if (z.size() != size() || zdot.size() != size() || u.size() != n)
     throw std::invalid_argument("ArmVariationalRhs: z and zdot need " + std::to_string(size()) + " entries and u " +
                                 std::to_string(n));
@@ -118,8 +118,8 @@ void ArmVariationalRhs::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, con
   w.g = u - b;
   w.solve(n);
   w.qdd = w.g;
-  // dtau_ID/d(q, qd) at the solution's qdd (a constant).
-  w.derivatives.compute(z.head(nx), w.qdd, w.dtau);
+  // dtau_ID/d(q, qd) at the solution's qdd (a constant), by the analytic recursion.
+  dynamics::inverseDynamicsDerivatives(*model_, w.data, w.derivatives, q, qd, w.qdd, w.dtau);
   zdot.head(n) = qd;
   zdot.segment(n, n) = w.qdd;
   // The sensitivity columns with n known at compile time for the usual arms (unrolled loops).

@@ -1,5 +1,7 @@
-// The double-precision recursive Newton-Euler algorithm and its relatives, compiled once (rnea.hpp).
+// The double-precision recursive Newton-Euler algorithm and its relatives (the analytic
+// derivatives of rnea_derivatives.hpp among them), compiled once (rnea.hpp).
 #include "armopt/dynamics/rnea.hpp"
+#include "armopt/dynamics/rnea_derivatives.hpp"
 
 namespace armopt::dynamics {
 
@@ -16,6 +18,11 @@ double kineticEnergy(const Model& model, Data& data, const ConstVectorRef& q, co
 }
 double potentialEnergy(const Model& model, Data& data, const ConstVectorRef& q) {
   return generic::potentialEnergy(model, data, q);
+}
+void inverseDynamicsDerivatives(const Model& model, Data& data, RneaDerivativeWorkspace<double>& ws,
+                                const ConstVectorRef& q, const ConstVectorRef& qd, const ConstVectorRef& qdd,
+                                Eigen::Ref<Eigen::MatrixXd> dtau) {
+  generic::inverseDynamicsDerivatives(model, data, ws, q, qd, qdd, dtau);
 }
 
 }  // namespace armopt::dynamics

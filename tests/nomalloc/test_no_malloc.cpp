@@ -8,6 +8,7 @@
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/constraint_dynamics.hpp"
 #include "armopt/dynamics/rnea.hpp"
+#include "armopt/dynamics/rnea_derivatives.hpp"
 #include "armopt/dynamics/step.hpp"
 
 #include <gtest/gtest.h>
@@ -66,11 +67,23 @@ TEST(NoMallocAlgorithms, ReducedAndConstraintPathsAllocateNothing) {
   const Eigen::VectorXd q = (Eigen::VectorXd(3) << 0.3, -1.0, 2.0).finished();
   const Eigen::VectorXd qd = (Eigen::VectorXd(3) << 1.0, -2.0, 0.5).finished();
   const Eigen::VectorXd u = (Eigen::VectorXd(3) << 3.0, -4.0, 1.0).finished();
+  RneaDerivativeWorkspace<double> rnea(model);
+  Eigen::MatrixXd dtau(3, 6);
+  // And a 5-link chain: the analytic derivatives' run-time lane count (3 links: compile time).
+  Model five = defaultArm();
+  while (five.links.size() < 5) five.links.push_back(five.links.back());
+  five.friction = {0.1};
+  Data data5(five);
+  RneaDerivativeWorkspace<double> rnea5(five);
+  Eigen::MatrixXd dtau5(5, 10);
+  const Eigen::VectorXd z5 = Eigen::VectorXd::Constant(5, 0.3);
   const long count = allocationsDuring([&] {
     aba(model, data, q, qd, u);
     constraintDynamics(model, data, q, qd, u);
     inverseDynamics(model, data, q, qd, data.qdd);
     jointReactions(model, data);
+    inverseDynamicsDerivatives(model, data, rnea, q, qd, u, dtau);
+    inverseDynamicsDerivatives(five, data5, rnea5, z5, z5, z5, dtau5);
   });
   EXPECT_EQ(count, 0);
 }

@@ -5,9 +5,9 @@
 // x = (q, qd), f = (qd, qdd(q, qd, u)) at the model's nominal parameters, vec column-major. The
 // Jacobians come from the identity of the forward and the inverse dynamics (Carpentier & Mansard,
 // "Analytical derivatives of rigid body dynamics algorithms", RSS 2018): dqdd/du = M^-1 and
-// dqdd/d(q, qd) = -M^-1 dtau_ID/d(q, qd) at qdd fixed, with dtau_ID by ceres::Jet through the
-// recursive Newton-Euler algorithm (dynamics/rnea_derivatives.hpp: the Jet recursion compiled once
-// for dynamics::DifferentiableStep's exact method). What is fused:
+// dqdd/d(q, qd) = -M^-1 dtau_ID/d(q, qd) at qdd fixed, with dtau_ID from the analytic derivatives
+// of the recursive Newton-Euler algorithm (dynamics/rnea_derivatives.hpp: the forward-mode
+// recursion over the revolute joints, with the Jet pass as its test's reference). What is fused:
 // one Cholesky factor of M(q) serves qdd, the u columns and every sensitivity column, and the
 // sensitivity products use the structure of f (the qd rows of F_x are [0 I]), so no F_x is formed:
 //   dPhi_top = Phi_bottom,   dPhi_bottom = M^-1 (E_u - dtau_ID/dx Phi),
