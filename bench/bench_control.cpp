@@ -144,18 +144,21 @@ std::shared_ptr<const TrackingReference> su1Reference() {
 
 // The whole TVLQR design along SU-1 at 100 Hz (300 periods): the period maps with their
 // variational equations (extrapolation at tvlqrPeriodMapDefaults' tolerances, the arm's fused
-// right-hand side), the hold's discrete LQR, the backward Riccati recursion.
+// right-hand side) on `threads` threads, the hold's discrete LQR, the backward Riccati recursion.
+// "Time" is the wall time a user waits, "CPU" the process's CPU time over all its threads.
 void BM_TvlqrDesignSU1(benchmark::State& state) {
   const auto ref = su1Reference();
+  TvlqrOptions o;
+  o.threads = static_cast<int>(state.range(0));
   Tvlqr g;
   for (auto _ : state) {
-    g = designTvlqr(*ref);
+    g = designTvlqr(*ref, o);
     benchmark::DoNotOptimize(g.K.data());
   }
   state.counters["periods"] = g.ticks();
   state.counters["evaluations"] = static_cast<double>(g.integrator_evaluations);
 }
-BENCHMARK(BM_TvlqrDesignSU1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TvlqrDesignSU1)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime()->UseRealTime();
 
 // One closed-loop run of SU-1 (3 s of trajectory + 1 s hold) under TVLQR on a plant 12 % heavier
 // with 1.5 times the friction, sensor noise and one period of delay; the counter
@@ -194,6 +197,7 @@ void BM_TvlqrDesignSU1Dopri5(benchmark::State& state) {
   const auto ref = su1Reference();
   TvlqrOptions o;
   o.period_map.method = PeriodMapMethod::Dopri5;
+  o.threads = 1;
   Tvlqr g;
   for (auto _ : state) {
     g = designTvlqr(*ref, o);

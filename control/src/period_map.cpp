@@ -144,6 +144,7 @@ PeriodMap::PeriodMap(const optimal_control::ContinuousDynamics& dynamics, const 
                      options.integrator.atol),
       method_(options.method),
       variational_options_(options.integrator),
+      given_initial_step_(options.integrator.initial_step),
       u_(dynamics.nu()),
       x_(dynamics.nx()),
       z_(dynamics.nx() * (1 + dynamics.nx() + dynamics.nu())),
@@ -233,6 +234,13 @@ void PeriodMap::integrateVariational(Rhs& rhs, double h) {
     variational_integrator_.integrate(rhs, 0.0, h, z_);
     carried_step_ = variational_integrator_.proposedStep();
   }
+}
+
+void PeriodMap::resetStepProposal() {
+  carried_step_ = 0.0;
+  variational_options_.initial_step = given_initial_step_;
+  variational_integrator_.setOptions(variational_options_);
+  extrapolation_.resetStep();
 }
 
 core::IntegratorStats PeriodMap::stats() const {

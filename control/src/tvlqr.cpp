@@ -9,9 +9,16 @@
 #include <Eigen/Cholesky>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <exception>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <system_error>
+#include <thread>
+#include <vector>
 
 namespace armopt::control {
 namespace {
@@ -41,6 +48,44 @@ nlohmann::json rows(const Eigen::MatrixXd& M) {
   return a;
 }
 
+// The backward recursion from out.S[N] on NX x NX and NU x NU matrices (Eigen::Dynamic: any
+// size). Fixed sizes let Eigen unroll the small products and solve of the 3-joint arm on the
+// stack instead of allocating temporaries at each step.
+template <int NX, int NU>
+void riccatiRecursion(const std::vector<Eigen::MatrixXd>& A, const std::vector<Eigen::MatrixXd>& B,
+                      const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                      FiniteHorizonLqr& out) {
+  using MatX = Eigen::Matrix<double, NX, NX>;
+  using MatU = Eigen::Matrix<double, NU, NU>;
+  using MatXU = Eigen::Matrix<double, NX, NU>;
+  using MatUX = Eigen::Matrix<double, NU, NX>;
+  const Eigen::Index nx = Q.rows(), nu = R.rows();
+  const MatX Qm = Q;
+  const MatU Rm = R;
+  MatX S1 = out.S.back(), S(nx, nx), Acl(nx, nx);
+  MatXU SB(nx, nu);
+  MatU H(nu, nu);
+  MatUX K(nu, nx);
+  Eigen::LDLT<MatU> ldlt(nu);
+  for (std::size_t k = A.size(); k-- > 0;) {
+    const Eigen::Map<const MatX> Ak(A[k].data(), nx, nx);
+    const Eigen::Map<const MatXU> Bk(B[k].data(), nx, nu);
+    SB.noalias() = S1 * Bk;
+    H = Rm;
+    H.noalias() += Bk.transpose() * SB;
+    ldlt.compute(H);
+    K = ldlt.solve(SB.transpose() * Ak);
+    Acl = Ak;
+    Acl.noalias() -= Bk * K;
+    S = Qm;
+    S.noalias() += (K.transpose() * Rm) * K;
+    S.noalias() += (Acl.transpose() * S1) * Acl;
+    S1 = 0.5 * (S + S.transpose());
+    out.K[k] = K;
+    out.S[k] = S1;
+  }
+}
+
 }  // namespace
 
 Eigen::MatrixXd defaultTrackingQ(int joints) {
@@ -68,25 +113,75 @@ FiniteHorizonLqr finiteHorizonDiscreteLqr(const std::vector<Eigen::MatrixXd>& A,
   out.K.resize(N);
   out.S.resize(N + 1);
   out.S[N] = 0.5 * (Qf + Qf.transpose());
-  Eigen::MatrixXd SB(nx, nu), Acl(nx, nx);
-  for (std::size_t k = N; k-- > 0;) {
-    const Eigen::MatrixXd& S1 = out.S[k + 1];
-    SB.noalias() = S1 * B[k];
-    const Eigen::MatrixXd H = R + B[k].transpose() * SB;
-    out.K[k] = H.ldlt().solve(SB.transpose() * A[k]);
-    Acl = A[k];
-    Acl.noalias() -= B[k] * out.K[k];
-    Eigen::MatrixXd S = Q + out.K[k].transpose() * R * out.K[k] + Acl.transpose() * S1 * Acl;
-    out.S[k] = 0.5 * (S + S.transpose());
-  }
+  if (nx == 6 && nu == 3)
+    riccatiRecursion<6, 3>(A, B, Q, R, out);  // the 3-joint arm
+  else
+    riccatiRecursion<Eigen::Dynamic, Eigen::Dynamic>(A, B, Q, R, out);
   return out;
 }
 
 namespace {
 
-// The design along `reference` with the period maps of `map` (sizes checked by the callers).
-Tvlqr designAlong(PeriodMap& map, const TrackingReference& reference, const Eigen::Ref<const Eigen::MatrixXd>& Q,
-                  const Eigen::Ref<const Eigen::MatrixXd>& R, const Eigen::Ref<const Eigen::MatrixXd>& Qf) {
+// A_k, B_k and the hold defect of the periods of chunk c (kTvlqrPeriodsPerChunk of them) on `map`,
+// from a fresh step proposal: what makes the chunk's numbers independent of the map's history.
+void mapChunk(PeriodMap& map, int c, Tvlqr& g, Eigen::VectorXd& x_next) {
+  const int N = static_cast<int>(g.A.size());
+  const int k0 = c * kTvlqrPeriodsPerChunk, k1 = std::min(N, k0 + kTvlqrPeriodsPerChunk);
+  map.resetStepProposal();
+  for (int k = k0; k < k1; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    map.jacobians(g.x_ref.col(k), g.u_ff.col(k), g.period, x_next, g.A[kk], g.B[kk]);
+    g.hold_defect(k) = (x_next - g.x_ref.col(k + 1)).cwiseAbs().maxCoeff();
+  }
+}
+
+// Every period's map, the chunks handed out in turn to one thread per map in `maps` (each slot
+// written by one thread only); a failure is rethrown from the first failing chunk, whatever the
+// thread count.
+void mapAllPeriods(std::vector<std::unique_ptr<PeriodMap>>& maps, Tvlqr& g) {
+  const int N = static_cast<int>(g.A.size()), nx = static_cast<int>(g.x_ref.rows());
+  const int chunks = (N + kTvlqrPeriodsPerChunk - 1) / kTvlqrPeriodsPerChunk;
+  std::atomic<int> next{0};
+  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(chunks));
+  const auto work = [&](PeriodMap& map) {
+    Eigen::VectorXd x_next(nx);
+    for (int c = next++; c < chunks; c = next++) {
+      try {
+        mapChunk(map, c, g, x_next);
+      } catch (...) {
+        errors[static_cast<std::size_t>(c)] = std::current_exception();
+      }
+    }
+  };
+  std::vector<std::thread> threads;
+  threads.reserve(maps.size() - 1);
+  for (std::size_t t = 1; t < maps.size(); ++t) {
+    try {
+      threads.emplace_back(work, std::ref(*maps[t]));
+    } catch (const std::system_error&) {
+      break;  // no more threads: those running (this one at least) take the remaining chunks
+    }
+  }
+  work(*maps[0]);
+  for (std::thread& t : threads) t.join();
+  for (const std::exception_ptr& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
+// Threads for `chunks` chunks: `requested` (0: all cores), at most one per chunk.
+int designThreads(int requested, int periods) {
+  if (requested < 0)
+    throw std::invalid_argument("designTvlqr: threads must be >= 0 (0: all cores), got " + std::to_string(requested));
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int chunks = std::max(1, (periods + kTvlqrPeriodsPerChunk - 1) / kTvlqrPeriodsPerChunk);
+  return std::min(requested == 0 ? cores : requested, chunks);
+}
+
+// The design along `reference` with the period maps of `maps` (one per thread; sizes checked by
+// the callers).
+Tvlqr designAlong(std::vector<std::unique_ptr<PeriodMap>>& maps, const TrackingReference& reference,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
+                  const Eigen::Ref<const Eigen::MatrixXd>& Qf) {
   const auto start = std::chrono::steady_clock::now();
   const int nx = reference.nx(), nu = reference.nu(), N = reference.ticks();
   requireWeights(Q, R, Qf, nx, nu, "designTvlqr");
@@ -99,19 +194,14 @@ Tvlqr designAlong(PeriodMap& map, const TrackingReference& reference, const Eige
   g.A.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nx));
   g.B.assign(static_cast<std::size_t>(N), Eigen::MatrixXd(nx, nu));
   g.hold_defect.resize(N);
-  Eigen::VectorXd x_next(nx);
-  for (int k = 0; k < N; ++k) {
-    map.jacobians(g.x_ref.col(k), g.u_ff.col(k), g.period, x_next, g.A[static_cast<std::size_t>(k)],
-                  g.B[static_cast<std::size_t>(k)]);
-    g.hold_defect(k) = (x_next - g.x_ref.col(k + 1)).cwiseAbs().maxCoeff();
-  }
+  mapAllPeriods(maps, g);
   FiniteHorizonLqr lqr = finiteHorizonDiscreteLqr(g.A, g.B, Q, R, Qf);
   g.K = std::move(lqr.K);
   g.S = std::move(lqr.S);
   g.Q = Q;
   g.R = R;
   g.Qf = g.S.back();
-  g.integrator_evaluations = map.stats().evaluations;
+  for (const auto& map : maps) g.integrator_evaluations += map->stats().evaluations;
   g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return g;
 }
@@ -123,8 +213,9 @@ Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const Tra
                   const Eigen::Ref<const Eigen::MatrixXd>& Qf, const PeriodMapOptions& options) {
   if (dynamics.nx() != reference.nx() || dynamics.nu() != reference.nu())
     throw std::invalid_argument("designTvlqr: the dynamics and the reference differ in size");
-  PeriodMap map(dynamics, options);
-  return designAlong(map, reference, Q, R, Qf);
+  std::vector<std::unique_ptr<PeriodMap>> maps;
+  maps.push_back(std::make_unique<PeriodMap>(dynamics, options));
+  return designAlong(maps, reference, Q, R, Qf);
 }
 
 Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& options) {
@@ -145,8 +236,11 @@ Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& option
       discreteTimeLinearQuadraticRegulator(*model, reference.finalState(), reference.period(), Q, R, hold_options);
   if (model->nq() != reference.nu() || 2 * model->nq() != reference.nx())
     throw std::invalid_argument("designTvlqr: the reference's model and its states differ in size");
-  PeriodMap map(*model, options.period_map);  // the planning model, its fused exact right-hand side
-  Tvlqr g = designAlong(map, reference, Q, R, options.Qf ? *options.Qf : hold.S);
+  // The planning model's maps (its fused exact right-hand side), one per thread.
+  std::vector<std::unique_ptr<PeriodMap>> maps;
+  const int threads = designThreads(options.threads, reference.ticks());
+  for (int t = 0; t < threads; ++t) maps.push_back(std::make_unique<PeriodMap>(*model, options.period_map));
+  Tvlqr g = designAlong(maps, reference, Q, R, options.Qf ? *options.Qf : hold.S);
   g.hold = std::move(hold);
   g.design_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return g;

@@ -157,6 +157,9 @@ TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
   // What designTvlqr runs: the fused right-hand side at the tolerances set from the bar, and the
   // generic right-hand side at the same tolerances (the same steps and orders, so rounding apart).
   PeriodMap design(*ref->model(), tvlqrPeriodMapDefaults()), generic(arm, tvlqrPeriodMapDefaults());
+  // And the design itself (its chunks of periods on threads, each chunk from a fresh step).
+  const Tvlqr designed = designTvlqr(*ref);
+  double eAg = 0.0, eBg = 0.0;
   Eigen::MatrixXd A(6, 6), B(6, 3), Ar(6, 6), Br(6, 3), Ad(6, 6), Bd(6, 3), Ag(6, 6), Bg(6, 3);
   Eigen::VectorXd x(6), xr(6), xd(6), xg(6);
   double eA = 0.0, eB = 0.0, ex = 0.0, eA5 = 0.0, eB5 = 0.0, eAd = 0.0, eBd = 0.0, exd = 0.0, eg = 0.0;
@@ -174,14 +177,19 @@ TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
     eAd = std::max(eAd, (Ad - Ar).cwiseAbs().maxCoeff());
     eBd = std::max(eBd, (Bd - Br).cwiseAbs().maxCoeff());
     exd = std::max(exd, (xd - xr).cwiseAbs().maxCoeff());
+    eAg = std::max(eAg, (designed.A[static_cast<std::size_t>(k)] - Ar).cwiseAbs().maxCoeff());
+    eBg = std::max(eBg, (designed.B[static_cast<std::size_t>(k)] - Br).cwiseAbs().maxCoeff());
     generic.jacobians(x0, u, ref->period(), xg, Ag, Bg);
     eg = std::max({eg, (Ag - Ad).cwiseAbs().maxCoeff(), (Bg - Bd).cwiseAbs().maxCoeff(), (xg - xd).cwiseAbs().maxCoeff()});
   }
   std::printf("design's maps (fused, rtol = atol = 1e-9): |dA| %.2e |dB| %.2e |dx| %.2e (%ld evaluations); "
               "generic at the same tolerances %.2e from them (%ld)\n",
               eAd, eBd, exd, design.stats().evaluations, eg, generic.stats().evaluations);
+  std::printf("designTvlqr's A_k, B_k: |dA| %.2e |dB| %.2e\n", eAg, eBg);
   EXPECT_LT(eAd, 1e-8);
   EXPECT_LT(eBd, 1e-8);
+  EXPECT_LT(eAg, 1e-8);
+  EXPECT_LT(eBg, 1e-8);
   EXPECT_LT(exd, 1e-8);
   EXPECT_EQ(design.stats().evaluations, generic.stats().evaluations);
   // Rounding only (the 1e-12 relative of the right-hand sides over one period, |A| ~ 10).
@@ -195,6 +203,52 @@ TEST(TvlqrPeriodMap, ExtrapolationMatchesDopri5AlongSu1) {
   EXPECT_LT(eB, 1e-8);
   EXPECT_LT(ex, 1e-8);
   EXPECT_LT(fast_evaluations, dopri_evaluations / 2);
+}
+
+// A map whose step proposal was reset integrates as a fresh one: the same numbers to the bit
+// (DOPRI5 carries its step from call to call, extrapolation a halved one).
+TEST(TvlqrPeriodMap, ResetStepProposalStartsAfresh) {
+  const auto ref = test::su1Reference();
+  for (const PeriodMapMethod method : {PeriodMapMethod::Extrapolation, PeriodMapMethod::Dopri5}) {
+    PeriodMapOptions o = tvlqrPeriodMapDefaults();
+    o.method = method;
+    PeriodMap used(*ref->model(), o);
+    Eigen::MatrixXd A(6, 6), B(6, 3), Af(6, 6), Bf(6, 3);
+    Eigen::VectorXd x(6), xf(6);
+    for (int k = 0; k < 40; ++k)
+      used.jacobians(ref->states().col(k), ref->feedForward().col(k), ref->period(), x, A, B);
+    const int k = 40;
+    used.resetStepProposal();
+    used.jacobians(ref->states().col(k), ref->feedForward().col(k), ref->period(), x, A, B);
+    PeriodMap fresh(*ref->model(), o);
+    fresh.jacobians(ref->states().col(k), ref->feedForward().col(k), ref->period(), xf, Af, Bf);
+    EXPECT_TRUE(A == Af && B == Bf && x == xf) << static_cast<int>(method);
+  }
+}
+
+// The design's period maps on 1, 2 and 3 threads: bit for bit the same A_k, B_k, gains and
+// evaluation count (fixed chunks, each from a fresh step proposal, whichever thread takes it).
+// DOPRI5 too, whose carried step would otherwise make a chunk depend on the one before it.
+TEST(TvlqrPeriodMap, DesignIsTheSameForAnyThreadCount) {
+  const auto ref = test::su1Reference();
+  TvlqrOptions o;
+  for (const PeriodMapMethod method : {PeriodMapMethod::Extrapolation, PeriodMapMethod::Dopri5}) {
+    o.period_map.method = method;
+    o.threads = 1;
+    const Tvlqr one = designTvlqr(*ref, o);
+    for (const int threads : {2, 3}) {
+      o.threads = threads;
+      const Tvlqr many = designTvlqr(*ref, o);
+      ASSERT_EQ(many.ticks(), one.ticks());
+      bool same = many.integrator_evaluations == one.integrator_evaluations && many.hold_defect == one.hold_defect;
+      for (std::size_t k = 0; k < one.A.size(); ++k)
+        same = same && many.A[k] == one.A[k] && many.B[k] == one.B[k] && many.K[k] == one.K[k] &&
+               many.S[k] == one.S[k];
+      EXPECT_TRUE(same) << threads << " threads, method " << static_cast<int>(method);
+    }
+  }
+  o.threads = -1;
+  EXPECT_THROW(designTvlqr(*ref, o), std::invalid_argument);
 }
 
 TEST(TvlqrPeriodMap, RefusesBadArguments) {

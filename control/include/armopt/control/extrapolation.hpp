@@ -36,6 +36,9 @@ class ExtrapolationIntegrator {
   long steps() const { return steps_; }
   // The order 2j of the last accepted step.
   int lastOrder() const { return 2 * last_j_; }
+  // Forgets the step carried from the last call: the next one starts from the whole interval, as
+  // the first did.
+  void resetStep() { carried_ = 0.0; }
 
   // z(t1) from z(t0) in place; rhs(t, z, zdot) with Eigen::VectorXd arguments.
   template <class Rhs>

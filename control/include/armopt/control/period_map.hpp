@@ -100,6 +100,11 @@ class PeriodMap {
   void jacobians(const Eigen::Ref<const Eigen::VectorXd>& x, const Eigen::Ref<const Eigen::VectorXd>& u, double h,
                  Eigen::Ref<Eigen::VectorXd> x_next, Eigen::Ref<Eigen::MatrixXd> A, Eigen::Ref<Eigen::MatrixXd> B);
 
+  // Forgets the step proposal jacobians() carries from one call to the next, so that the next
+  // call integrates exactly as a fresh map's first would: what makes a run of calls independent of
+  // the calls before it (tvlqr.cpp's chunks of periods, one map per thread).
+  void resetStepProposal();
+
   // Steps and right-hand-side evaluations since construction (state-only and variational runs).
   core::IntegratorStats stats() const;
 
@@ -116,6 +121,7 @@ class PeriodMap {
   PeriodMapMethod method_;
   core::Dopri5Options variational_options_;
   double carried_step_ = 0.0;  // the last jacobians() call's proposed step (0: none yet)
+  double given_initial_step_;  // options.integrator.initial_step, restored by resetStepProposal
   Eigen::VectorXd u_, x_, z_, xdot_;
   Eigen::MatrixXd Fx_, Fu_;
   std::unique_ptr<const arm_optimal_control::ArmDynamics> owned_;  // the arm constructor's dynamics

@@ -53,6 +53,13 @@ inline PeriodMapOptions tvlqrPeriodMapDefaults() {
   return o;
 }
 
+// The design's period maps run in chunks of this many consecutive periods, each chunk on one map
+// that starts from a fresh step proposal (PeriodMap::resetStepProposal), the chunks shared out
+// among the threads: A_k, B_k are then bit for bit the same for any thread count. 25 periods make
+// 12 chunks along a 3 s trajectory at 100 Hz, enough to keep 2-4 threads busy to the end, while
+// the fresh start (at worst one rejected first step) comes once per 25 periods.
+inline constexpr int kTvlqrPeriodsPerChunk = 25;
+
 struct TvlqrOptions {
   // Per-step state weight (nx x nx); empty = defaultTrackingQ: 100 per rad^2 of angle, 1 per
   // (rad/s)^2 of velocity. An angle error of 0.1 rad then costs as much as 1 N m of extra torque
@@ -69,6 +76,11 @@ struct TvlqrOptions {
   PeriodMapOptions period_map = tvlqrPeriodMapDefaults();
   // The hold's Riccati solver.
   DareOptions dare;
+  // Threads for the period maps (0: std::thread::hardware_concurrency()). All cores by default:
+  // the maps are independent given the reference and dominate the design's cost, the result does
+  // not depend on the count (kTvlqrPeriodsPerChunk), and the threads end with the design. The
+  // backward Riccati recursion that follows is serial.
+  int threads = 0;
 };
 
 // The finite-horizon recursion alone, for any (A_k, B_k), k = 0..N-1: K (N gains, nu x nx) and S
@@ -111,7 +123,9 @@ struct Tvlqr {
 Tvlqr designTvlqr(const TrackingReference& reference, const TvlqrOptions& options = {});
 
 // The generic design, for any system: A_k, B_k from the period map of `dynamics` along the
-// reference, then the recursion from S_N = Qf. `hold` is left empty.
+// reference (one thread: a ContinuousDynamics may keep workspaces of its own; the same chunks,
+// so the same numbers as the threaded arm design would give), then the recursion from S_N = Qf.
+// `hold` is left empty.
 Tvlqr designTvlqr(const optimal_control::ContinuousDynamics& dynamics, const TrackingReference& reference,
                   const Eigen::Ref<const Eigen::MatrixXd>& Q, const Eigen::Ref<const Eigen::MatrixXd>& R,
                   const Eigen::Ref<const Eigen::MatrixXd>& Qf, const PeriodMapOptions& options = {});
