@@ -177,9 +177,7 @@ KalmanController::KalmanController(std::shared_ptr<const TrackingReference> refe
   model_ = factory_();
   if (!model_ || model_->nx() != nx || model_->nu() != n)
     throw std::invalid_argument(who + "the prediction model must have the reference's sizes");
-  PeriodMapOptions po;
-  po.integrator = filter_->options.prediction;
-  map_ = std::make_unique<PeriodMap>(*model_, po);
+  map_ = predictionMap();
   x_hat_ = filter_->x0;
   x_prior_.resize(nx);
   innovation_.resize(n);
@@ -205,9 +203,13 @@ KalmanController::KalmanController(const KalmanController& o)
       lo_(o.lo_),
       hi_(o.hi_),
       pending_(o.pending_) {
+  map_ = predictionMap();
+}
+
+std::unique_ptr<PeriodMap> KalmanController::predictionMap() const {
   PeriodMapOptions po;
   po.integrator = filter_->options.prediction;
-  map_ = std::make_unique<PeriodMap>(*model_, po);
+  return std::make_unique<PeriodMap>(*model_, po);
 }
 
 KalmanController::~KalmanController() = default;

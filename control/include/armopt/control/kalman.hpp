@@ -183,6 +183,8 @@ class KalmanController final : public Controller {
   std::unique_ptr<optimal_control::ContinuousDynamics> model_;
   std::unique_ptr<PeriodMap> map_;
   int last_k_ = -1;
+  // The prediction's period map over model_ at the filter's integrator settings (both constructors).
+  std::unique_ptr<PeriodMap> predictionMap() const;
   Eigen::VectorXd x_hat_, x_prior_, innovation_, applied_, lo_, hi_;
   Eigen::MatrixXd pending_;  // the last delay + 1 commands (ring)
 };
