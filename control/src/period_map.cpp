@@ -118,8 +118,9 @@ void ArmVariationalRhs::evaluate(const Eigen::Ref<const Eigen::VectorXd>& z, con
   w.g = u - b;
   w.solve(n);
   w.qdd = w.g;
-  // dtau_ID/d(q, qd) at the solution's qdd (a constant), by the analytic recursion.
-  dynamics::inverseDynamicsDerivatives(*model_, w.data, w.derivatives, q, qd, w.qdd, w.dtau);
+  // dtau_ID/d(q, qd) at the solution's qdd (a constant), by the analytic recursion, from the bias
+  // RNEA still in w.data (its rotations and velocities).
+  dynamics::inverseDynamicsDerivativesFromBias(*model_, w.data, w.derivatives, qd, w.qdd, w.dtau);
   zdot.head(n) = qd;
   zdot.segment(n, n) = w.qdd;
   // The sensitivity columns with n known at compile time for the usual arms (unrolled loops).

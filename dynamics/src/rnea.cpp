@@ -24,5 +24,10 @@ void inverseDynamicsDerivatives(const Model& model, Data& data, RneaDerivativeWo
                                 Eigen::Ref<Eigen::MatrixXd> dtau) {
   generic::inverseDynamicsDerivatives(model, data, ws, q, qd, qdd, dtau);
 }
+void inverseDynamicsDerivativesFromBias(const Model& model, Data& data, RneaDerivativeWorkspace<double>& ws,
+                                        const ConstVectorRef& qd, const ConstVectorRef& qdd,
+                                        Eigen::Ref<Eigen::MatrixXd> dtau) {
+  generic::inverseDynamicsDerivativesFromBias(model, data, ws, qd, qdd, dtau);
+}
 
 }  // namespace armopt::dynamics

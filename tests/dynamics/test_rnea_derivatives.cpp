@@ -1,6 +1,7 @@
-// The analytic RNEA derivatives (rnea_derivatives.hpp) against the Jet pass through the RNEA
-// (exact too, no shared derivative algebra) and against central differences of the RNEA, over
-// the factory's models (random link counts, axes, offsets, friction) and states.
+// The analytic RNEA derivatives (rnea_derivatives.hpp, from scratch and from a bias RNEA) against
+// the Jet pass through the RNEA (exact too, no shared derivative algebra) and against central
+// differences of the RNEA, over the factory's models (random link counts, axes, offsets,
+// friction) and states.
 #include "armopt/dynamics/rnea.hpp"
 #include "armopt/dynamics/rnea_derivatives.hpp"
 
@@ -51,7 +52,15 @@ TEST(RneaDerivatives, AnalyticEqualsTheJetPass) {
       // The values left in data are the RNEA's at (q, qd, qdd).
       Data plain(model);
       const Eigen::VectorXd expected = inverseDynamics(model, plain, s.q, s.qd, qdd);
-      EXPECT_LT((tau - expected).cwiseAbs().maxCoeff(), 1e-13 * std::max(1.0, expected.cwiseAbs().maxCoeff())) << name;
+      const double tau_scale = std::max(1.0, expected.cwiseAbs().maxCoeff());
+      EXPECT_LT((tau - expected).cwiseAbs().maxCoeff(), 1e-13 * tau_scale) << name;
+      // From the bias RNEA at (q, qd, 0) left in the data: the same derivatives and values, but for
+      // the rounding of the accelerations added in a separate pass.
+      inverseDynamics(model, plain, s.q, s.qd, Eigen::VectorXd::Zero(n));
+      Eigen::MatrixXd from_bias(n, 2 * n);
+      inverseDynamicsDerivativesFromBias(model, plain, ws, s.qd, qdd, from_bias);
+      EXPECT_LT((from_bias - reference).cwiseAbs().maxCoeff() / scale, 1e-13) << name << " trial " << trial;
+      EXPECT_LT((plain.tau - expected).cwiseAbs().maxCoeff(), 1e-13 * tau_scale) << name;
     }
   }
   std::printf("analytic vs Jet: worst %.2e of max|dtau|\n", worst);

@@ -84,6 +84,7 @@ TEST(NoMallocAlgorithms, ReducedAndConstraintPathsAllocateNothing) {
     jointReactions(model, data);
     inverseDynamicsDerivatives(model, data, rnea, q, qd, u, dtau);
     inverseDynamicsDerivatives(five, data5, rnea5, z5, z5, z5, dtau5);
+    inverseDynamicsDerivativesFromBias(model, data, rnea, qd, u, dtau);
   });
   EXPECT_EQ(count, 0);
 }

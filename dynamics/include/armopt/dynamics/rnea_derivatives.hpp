@@ -50,6 +50,7 @@ struct RneaDerivativeWorkspace {
   explicit RneaDerivativeWorkspace(const Model& model)
       : s(static_cast<std::size_t>(model.nq())),
         vxs(static_cast<std::size_t>(model.nq()), Vec6::Zero()),
+        dforce(static_cast<std::size_t>(model.nq()), Vec6::Zero()),
         dV{Lanes::Zero(2 * model.nq(), 6), Lanes::Zero(2 * model.nq(), 6)},
         dA{Lanes::Zero(2 * model.nq(), 6), Lanes::Zero(2 * model.nq(), 6)},
         dF{Lanes::Zero(2 * model.nq(), 6), Lanes::Zero(2 * model.nq(), 6)},
@@ -61,6 +62,7 @@ struct RneaDerivativeWorkspace {
   }
   std::vector<Eigen::Matrix<double, 6, 1>> s;  // the motion subspaces [axis; axis x b] (constants)
   std::vector<Vec6> vxs;  // v_i x s_i: dv_i/dq_i and da_i/dqd_i
+  std::vector<Vec6> dforce;  // link i's own force from the accelerations (fromBias)
   Lanes dV[2], dA[2], dF[2];  // the tangents of v_i, a_i, F_i (two buffers: a transform's input and output)
   Lanes df;                   // link i's own force tangents in columns 6i .. 6i + 5
 };
@@ -70,12 +72,24 @@ template <class S, class VecQ, class VecV, class VecA, class Out>
 void inverseDynamicsDerivatives(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
                                 const Eigen::MatrixBase<VecQ>& q, const Eigen::MatrixBase<VecV>& qd,
                                 const Eigen::MatrixBase<VecA>& qdd, Eigen::MatrixBase<Out>& dtau);
+template <class S, class VecV, class VecA, class Out>
+void inverseDynamicsDerivativesFromBias(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+                                        const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd,
+                                        Eigen::MatrixBase<Out>& dtau);
 }  // namespace generic
 
 // dtau must be n x 2n (throws std::invalid_argument otherwise, or on a wrong q, qd, qdd size).
 void inverseDynamicsDerivatives(const Model& model, Data& data, RneaDerivativeWorkspace<double>& ws,
                                 const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& qd,
                                 const Eigen::Ref<const Eigen::VectorXd>& qdd, Eigen::Ref<Eigen::MatrixXd> dtau);
+
+// The same when `data` already holds the RNEA at (q, qd, 0) (inverseDynamics with zero
+// accelerations, as for the bias b(q, qd) just before): its rotations, velocities and forces are
+// reused and only the accelerations' share is added (one O(n) pass without sincos instead of a
+// whole RNEA). Also leaves data.tau = tau_ID(q, qd, qdd).
+void inverseDynamicsDerivativesFromBias(const Model& model, Data& data, RneaDerivativeWorkspace<double>& ws,
+                                        const Eigen::Ref<const Eigen::VectorXd>& qd,
+                                        const Eigen::Ref<const Eigen::VectorXd>& qdd, Eigen::Ref<Eigen::MatrixXd> dtau);
 
 template <class S, class VecQ, class VecV, class VecA, class Out>
   requires(!std::is_same_v<S, double>)

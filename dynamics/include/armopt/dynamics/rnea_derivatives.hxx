@@ -82,15 +82,9 @@ inline void addCrossLanes(const A& a, const In& in, Out&& out, double sign) {
   out.col(1) += sign * (a[2] * in.col(0) - a[0] * in.col(2));
   out.col(2) += sign * (a[0] * in.col(1) - a[1] * in.col(0));
 }
-// out = M in for a 3 x 3 matrix M of values, lane by lane.
-template <class M, class In, class Out>
-inline void mulLanes(const M& m, const In& in, Out&& out) {
-  for (int r = 0; r < 3; ++r) out.col(r) = m(r, 0) * in.col(0) + m(r, 1) * in.col(1) + m(r, 2) * in.col(2);
-}
-
 // The recursions over all 2n directions at once, with L = 2n lanes at compile time (or Dynamic).
 template <int L, class S, class VecV, class VecA, class Out>
-void rneaDerivativeLanes(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+void rneaDerivativeLanes(DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
                          const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd, Out& dtau) {
   using Vec3 = typename DataTpl<S>::Vec3;
   using Vec6 = typename DataTpl<S>::Vec6;
@@ -184,10 +178,56 @@ void rneaDerivativeLanes(const Model& model, DataTpl<S>& data, RneaDerivativeWor
 // operation, a quarter of the instructions); the run-time lanes are left as they are (compile
 // time).
 template <int L, class S, class VecV, class VecA, class Out>
-[[gnu::flatten]] void rneaDerivativeFixedLanes(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+[[gnu::flatten]] void rneaDerivativeFixedLanes(DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
                                                const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd,
                                                Out& dtau) {
-  rneaDerivativeLanes<L>(model, data, ws, qd, qdd, dtau);
+  rneaDerivativeLanes<L>(data, ws, qd, qdd, dtau);
+}
+
+// data holds the RNEA at (q, qd, 0): add the accelerations' share, a_i += X_i da_(i-1) + s_i qdd_i,
+// f_i += I_i da_i, F_i += df_i + X_c^T dF_c, and tau from the new F.
+template <class S, class VecV, class VecA>
+void addAccelerations(DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+                      const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd) {
+  using Vec6 = typename DataTpl<S>::Vec6;
+  const int n = data.n;
+  Vec6 da = Vec6::Zero();
+  for (int i = 0; i < n; ++i) {
+    if (i > 0) da = spatial::motionToChild<S>(data.rot[i], data.o_in_parent[i], da);
+    for (int k = 0; k < 6; ++k) da[k] += ws.s[i][k] * qdd[i];
+    data.acc[i] += da;
+    ws.dforce[i].template head<3>() = data.inertia[i].cwiseProduct(da.template head<3>());
+    ws.dforce[i].template tail<3>() = data.mass[i] * da.template tail<3>();
+  }
+  Vec6 dF = Vec6::Zero();
+  for (int i = n - 1; i >= 0; --i) {
+    if (i + 1 < n) dF = spatial::forceToParent<S>(data.rot[i + 1], data.o_in_parent[i + 1], dF);
+    dF += ws.dforce[i];
+    data.force[i] += dF;
+    S t = data.friction[i] * S(qd[i]);
+    for (int k = 0; k < 6; ++k) t += ws.s[i][k] * data.force[i][k];
+    data.tau[i] = t;
+  }
+}
+
+template <class S, class VecV, class VecA, class Out>
+void lanesFor(DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+              const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd, Eigen::MatrixBase<Out>& dtau) {
+  switch (data.n) {
+    case 3: return detail::rneaDerivativeFixedLanes<6>(data, ws, qd, qdd, dtau);
+    default: return detail::rneaDerivativeLanes<Eigen::Dynamic>(data, ws, qd, qdd, dtau);
+  }
+}
+
+template <class S, class VecV, class VecA, class Out>
+void checkDerivativeSizes(const DataTpl<S>& data, const RneaDerivativeWorkspace<S>& ws, const VecV& qd,
+                          const VecA& qdd, const Out& dtau, long q_size) {
+  const int n = data.n;
+  if (q_size != n || qd.size() != n || qdd.size() != n || dtau.rows() != n || dtau.cols() != 2 * n ||
+      static_cast<int>(ws.s.size()) != n)
+    throw std::invalid_argument("inverseDynamicsDerivatives: q, qd, qdd need " + std::to_string(n) +
+                                " entries, dtau " + std::to_string(n) + " x " + std::to_string(2 * n) +
+                                " and the workspace the model's size");
 }
 
 }  // namespace detail
@@ -198,19 +238,20 @@ template <class S, class VecQ, class VecV, class VecA, class Out>
 void inverseDynamicsDerivatives(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
                                 const Eigen::MatrixBase<VecQ>& q, const Eigen::MatrixBase<VecV>& qd,
                                 const Eigen::MatrixBase<VecA>& qdd, Eigen::MatrixBase<Out>& dtau) {
-  const int n = data.n;
-  if (q.size() != n || qd.size() != n || qdd.size() != n || dtau.rows() != n || dtau.cols() != 2 * n ||
-      static_cast<int>(ws.s.size()) != n)
-    throw std::invalid_argument("inverseDynamicsDerivatives: q, qd, qdd need " + std::to_string(n) +
-                                " entries, dtau " + std::to_string(n) + " x " + std::to_string(2 * n) +
-                                " and the workspace the model's size");
+  detail::checkDerivativeSizes(data, ws, qd, qdd, dtau, static_cast<long>(q.size()));
   // The values: rotations, velocities v_i = [w_i; v_i], accelerations a_i and the transmitted
   // forces F_i (data.force, children included) at (q, qd, qdd).
   generic::inverseDynamics(model, data, q, qd, qdd);
-  switch (n) {
-    case 3: return detail::rneaDerivativeFixedLanes<6>(model, data, ws, qd, qdd, dtau);
-    default: return detail::rneaDerivativeLanes<Eigen::Dynamic>(model, data, ws, qd, qdd, dtau);
-  }
+  detail::lanesFor(data, ws, qd, qdd, dtau);
+}
+
+template <class S, class VecV, class VecA, class Out>
+void inverseDynamicsDerivativesFromBias(const Model& model, DataTpl<S>& data, RneaDerivativeWorkspace<S>& ws,
+                                        const Eigen::MatrixBase<VecV>& qd, const Eigen::MatrixBase<VecA>& qdd,
+                                        Eigen::MatrixBase<Out>& dtau) {
+  detail::checkDerivativeSizes(data, ws, qd, qdd, dtau, static_cast<long>(model.nq()));  // the model's data
+  detail::addAccelerations(data, ws, qd, qdd);
+  detail::lanesFor(data, ws, qd, qdd, dtau);
 }
 
 }  // namespace generic
