@@ -23,6 +23,7 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 include(cmake/armoptPrecompiledHeaders.cmake)
+include(cmake/armoptOptimization.cmake)
 include(cmake/armoptSanitizers.cmake)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")

@@ -21,6 +21,8 @@ add_library(armopt_control
 )
 add_library(armopt::control ALIAS armopt_control)
 armopt_precompile_headers(armopt_control library ${ARMOPT_PCH_LIBRARY})
+armopt_setup_sources(src/care.cpp src/dare.cpp src/lqr.cpp src/region_of_attraction.cpp src/equilibrium_design.cpp
+  src/plant_distribution.cpp src/monte_carlo.cpp src/track.cpp)
 set_target_properties(armopt_control PROPERTIES EXPORT_NAME control)
 target_include_directories(armopt_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

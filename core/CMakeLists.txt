@@ -11,6 +11,7 @@ add_library(armopt_core
 )
 add_library(armopt::core ALIAS armopt_core)
 armopt_precompile_headers(armopt_core library ${ARMOPT_PCH_LIBRARY})
+armopt_setup_sources(src/io.cpp src/json_reader.cpp src/joint_log.cpp)
 set_target_properties(armopt_core PROPERTIES EXPORT_NAME core)
 target_include_directories(armopt_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

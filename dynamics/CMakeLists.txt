@@ -13,6 +13,7 @@ add_library(armopt_dynamics
 )
 add_library(armopt::dynamics ALIAS armopt_dynamics)
 armopt_precompile_headers(armopt_dynamics library ${ARMOPT_PCH_LIBRARY})
+armopt_setup_sources(src/model.cpp)
 set_target_properties(armopt_dynamics PROPERTIES EXPORT_NAME dynamics)
 target_compile_features(armopt_dynamics PUBLIC cxx_std_20)
 target_include_directories(armopt_dynamics PUBLIC

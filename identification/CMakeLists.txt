@@ -5,6 +5,7 @@ file(GLOB identification_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/s
 add_library(armopt_identification ${identification_sources})
 add_library(armopt::identification ALIAS armopt_identification)
 armopt_precompile_headers(armopt_identification library ${ARMOPT_PCH_LIBRARY})
+armopt_setup_sources(src/estimator.cpp src/estimator_covariance.cpp src/fit_file.cpp src/diagnostics.cpp src/log.cpp)
 set_target_properties(armopt_identification PROPERTIES EXPORT_NAME identification)
 target_compile_features(armopt_identification PUBLIC cxx_std_20)
 target_include_directories(armopt_identification PUBLIC

@@ -12,6 +12,7 @@ add_library(armopt_arm_optimal_control
 )
 add_library(armopt::arm_optimal_control ALIAS armopt_arm_optimal_control)
 armopt_precompile_headers(armopt_arm_optimal_control library ${ARMOPT_PCH_LIBRARY})
+armopt_setup_sources(src/problem_file.cpp src/trajectory_file.cpp src/optimize.cpp src/summary.cpp src/start_pool.cpp)
 set_target_properties(armopt_arm_optimal_control PROPERTIES EXPORT_NAME arm_optimal_control)
 target_compile_features(armopt_arm_optimal_control PUBLIC cxx_std_20)
 target_include_directories(armopt_arm_optimal_control PUBLIC
