@@ -17,13 +17,16 @@
 #include <cstddef>
 #include <cstdlib>
 
-extern "C" {
-void* __libc_malloc(std::size_t);
-void* __libc_calloc(std::size_t, std::size_t);
-void* __libc_realloc(void*, std::size_t);
-void* __libc_memalign(std::size_t, std::size_t);
-void __libc_free(void*);
-}
+// Under AddressSanitizer (the asan preset) ASan's allocator owns malloc, and memory from glibc's
+// entry points would reach ASan's free: the count then comes from the sanitizer's own allocation
+// hook, which sees the same allocations (malloc and its relatives, operator new) and nothing else.
+#if defined(__SANITIZE_ADDRESS__)
+#define ARMOPT_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ARMOPT_TEST_ASAN 1
+#endif
+#endif
 
 namespace {
 // Counted only while armed, so that gtest's own bookkeeping outside the measured region is free to
@@ -34,6 +37,25 @@ inline void noteAllocation() {
   if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
 }
 }  // namespace
+
+#ifdef ARMOPT_TEST_ASAN
+// The sanitizer's interface (<sanitizer/allocator_interface.h>, which GCC does not install).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*, std::size_t),
+                                                         void (*free_hook)(const volatile void*));
+namespace {
+void countingMallocHook(const volatile void*, std::size_t) { noteAllocation(); }
+void ignoringFreeHook(const volatile void*) {}
+// Installed before main (the hooks see allocations from then on; the measured code runs later).
+[[maybe_unused]] const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(countingMallocHook, ignoringFreeHook);
+}  // namespace
+#else
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void __libc_free(void*);
+}
 
 extern "C" {
 void* malloc(std::size_t size) {
@@ -61,6 +83,8 @@ void* aligned_alloc(std::size_t alignment, std::size_t size) {
   return __libc_memalign(alignment, size);
 }
 }
+
+#endif  // ARMOPT_TEST_ASAN
 
 namespace armopt::test {
 
