@@ -34,3 +34,19 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/armoptConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/armoptConfigVersion.cmake
               cmake/FindIpopt.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/armopt)
+
+# BUILD_SHARED_LIBS=ON (CMake's own switch) builds the libraries as shared objects. Installed, a
+# library finds its siblings beside itself and a program or the Python module finds them through
+# a path relative to itself ($ORIGIN), so an install prefix still works when moved; in the build
+# tree CMake's absolute build RPATH applies.
+if(BUILD_SHARED_LIBS)
+  set_target_properties(${armopt_installed_targets} PROPERTIES INSTALL_RPATH "$ORIGIN")
+  if(TARGET armopt)
+    file(RELATIVE_PATH bin_to_lib /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+    set_target_properties(armopt PROPERTIES INSTALL_RPATH "$ORIGIN/${bin_to_lib}")
+  endif()
+  if(TARGET armopt_python)
+    file(RELATIVE_PATH python_to_lib /${ARMOPT_PYTHON_INSTALL_DIR} /${CMAKE_INSTALL_LIBDIR})
+    set_target_properties(armopt_python PROPERTIES INSTALL_RPATH "$ORIGIN/${python_to_lib}")
+  endif()
+endif()

@@ -29,6 +29,13 @@ function(armopt_precompile_headers target group)
   if(NOT ARMOPT_PRECOMPILE_HEADERS)
     return()
   endif()
+  # A shared library is compiled with -D<target>_EXPORTS (CMake's DEFINE_SYMBOL), which differs
+  # from target to target, and GCC refuses a precompiled header built under other macros. armopt
+  # marks no symbol for export (every symbol is visible), so the macro is cleared.
+  get_target_property(type ${target} TYPE)
+  if(type STREQUAL "SHARED_LIBRARY" OR type STREQUAL "MODULE_LIBRARY")
+    set_target_properties(${target} PROPERTIES DEFINE_SYMBOL "")
+  endif()
   get_property(owner GLOBAL PROPERTY ARMOPT_PCH_OWNER_${group})
   if(owner)
     target_precompile_headers(${target} REUSE_FROM ${owner})
