@@ -2,16 +2,19 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdarg>
 #include <cstdlib>
 #include <chrono>
 #include <cmath>
 #include <exception>
 #include <limits>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
 #include <IpIpoptData.hpp>
+#include <IpJournalist.hpp>
 #include <IpRegOptions.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -342,6 +345,46 @@ void configure(Ipopt::IpoptApplication& app, const IpoptOptions& options, const 
   for (const auto& [k, v] : options.text_options) setTextOption(app, k, v);
 }
 
+// Ipopt reports an option it refuses only once solving starts (a linear solver it was not built
+// with, an output_file it cannot open), in its journal at the error level, which print_level 0
+// silences. A journal of our own keeps the messages of exactly that level (not the banner, which
+// is "insuppressible", below it) for the Result's detail.
+class ErrorJournal : public Ipopt::StreamJournal {
+ public:
+  ErrorJournal() : Ipopt::StreamJournal("armopt_errors", Ipopt::J_ERROR) {}
+
+ protected:
+  void PrintImpl(Ipopt::EJournalCategory category, Ipopt::EJournalLevel level, const char* str) override {
+    if (level == Ipopt::J_ERROR) Ipopt::StreamJournal::PrintImpl(category, level, str);
+  }
+  void PrintfImpl(Ipopt::EJournalCategory category, Ipopt::EJournalLevel level, const char* format,
+                  va_list ap) override {
+    if (level == Ipopt::J_ERROR) Ipopt::StreamJournal::PrintfImpl(category, level, format, ap);
+  }
+};
+
+void captureErrors(Ipopt::IpoptApplication& app, std::ostringstream& sink) {
+  Ipopt::SmartPtr<ErrorJournal> journal = new ErrorJournal();
+  journal->SetOutputStream(&sink);
+  app.Jnlst()->AddJournal(Ipopt::GetRawPtr(journal));
+}
+
+// The captured text on one line: Ipopt's "Exception message: ..." part when there is one, white
+// space collapsed, at most 240 characters.
+std::string errorText(const std::ostringstream& sink) {
+  std::string text = sink.str();
+  if (const auto p = text.find("Exception message:"); p != std::string::npos) text = text.substr(p + 18);
+  std::string line;
+  for (const char c : text) {
+    const bool space = c == '\n' || c == '\r' || c == '\t' || c == ' ';
+    if (space && (line.empty() || line.back() == ' ')) continue;
+    line += space ? ' ' : c;
+  }
+  while (!line.empty() && line.back() == ' ') line.pop_back();
+  if (line.size() > 240) line = line.substr(0, 237) + "...";
+  return line;
+}
+
 void setDeadline(TranscriptionNlp& nlp, Clock::time_point start, const IpoptOptions& options) {
   nlp.deadline = Clock::time_point::max();
   if (std::isfinite(options.wall_time_limit))
@@ -352,7 +395,8 @@ void setDeadline(TranscriptionNlp& nlp, Clock::time_point start, const IpoptOpti
 // The Result of a finished (or failed) solve.
 Result collect(const Transcription& tr, Ipopt::IpoptApplication& app, const TranscriptionNlp& nlp,
                Ipopt::ApplicationReturnStatus status, const Eigen::VectorXd& z0, const IpoptOptions& options,
-               Clock::time_point start, Clock::time_point t_opt, double function_seconds_before) {
+               Clock::time_point start, Clock::time_point t_opt, double function_seconds_before,
+               const std::string& ipopt_error) {
   Result r;
   r.solver = "ipopt";
   r.function_seconds = nlp.function_seconds - function_seconds_before;
@@ -360,6 +404,7 @@ Result collect(const Transcription& tr, Ipopt::IpoptApplication& app, const Tran
   r.status = status_name(status);
   r.detail = solver_return_name(nlp.solver_return);
   if (!nlp.error.empty()) r.detail += "; callback error: " + nlp.error;
+  if (!ipopt_error.empty()) r.detail += "; Ipopt: " + ipopt_error;
   r.success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level;
   r.acceptable = status == Ipopt::Solved_To_Acceptable_Level;
   if (Ipopt::IsValid(app.Statistics())) r.iterations = app.Statistics()->IterationCount();
@@ -386,7 +431,9 @@ Result collect(const Transcription& tr, Ipopt::IpoptApplication& app, const Tran
 Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* duals, const IpoptOptions& options) {
   const auto start = Clock::now();
   checkStart(tr, z0, duals);
+  std::ostringstream ipopt_errors;  // outlives the application, whose journal writes to it
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  captureErrors(*app, ipopt_errors);
   configure(*app, options, duals, false);
   Eigen::VectorXd scaling;
   if (options.scaling == "defects") scaling = tr.constraintScaling(z0);
@@ -397,7 +444,7 @@ Result solve(const Transcription& tr, const Eigen::VectorXd& z0, const Duals* du
   const auto t_opt = Clock::now();
   setDeadline(*nlp, start, options);
   if (status == Ipopt::Solve_Succeeded) status = app->OptimizeTNLP(Ipopt::SmartPtr<Ipopt::TNLP>(Ipopt::GetRawPtr(nlp)));
-  return collect(tr, *app, *nlp, status, z0, options, start, t_opt, 0.0);
+  return collect(tr, *app, *nlp, status, z0, options, start, t_opt, 0.0, errorText(ipopt_errors));
 }
 
 }  // namespace
@@ -413,13 +460,15 @@ Result solveIpopt(const Transcription& tr, const Eigen::VectorXd& z0, const Dual
 struct IpoptSession::Impl {
   const Transcription& tr;
   IpoptOptions options;
+  std::ostringstream ipopt_errors;  // before app: outlives it
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   Ipopt::SmartPtr<TranscriptionNlp> nlp;
   bool started = false;
+  Impl(const Transcription& t, IpoptOptions o) : tr(t), options(std::move(o)) {}
 };
 
 IpoptSession::IpoptSession(const Transcription& transcription, IpoptOptions options)
-    : impl_(std::make_unique<Impl>(Impl{transcription, std::move(options), nullptr, nullptr, false})) {
+    : impl_(std::make_unique<Impl>(transcription, std::move(options))) {
   scalingMethod(impl_->options);  // refuses a bad name now
 }
 
@@ -431,8 +480,10 @@ Result IpoptSession::solve(const Eigen::VectorXd& z0, const Duals* duals) {
   Impl& s = *impl_;
   const auto start = Clock::now();
   checkStart(s.tr, z0, duals);
+  s.ipopt_errors.str("");
   if (!s.started) {
     s.app = IpoptApplicationFactory();
+    captureErrors(*s.app, s.ipopt_errors);
     configure(*s.app, s.options, duals, true);
     Eigen::VectorXd scaling;
     if (s.options.scaling == "defects") scaling = s.tr.constraintScaling(z0);
@@ -440,7 +491,7 @@ Result IpoptSession::solve(const Eigen::VectorXd& z0, const Duals* duals) {
     const Ipopt::ApplicationReturnStatus init = s.app->Initialize("");
     if (init != Ipopt::Solve_Succeeded) {
       const auto t = Clock::now();
-      return collect(s.tr, *s.app, *s.nlp, init, z0, s.options, start, t, 0.0);
+      return collect(s.tr, *s.app, *s.nlp, init, z0, s.options, start, t, 0.0, errorText(s.ipopt_errors));
     }
   } else {
     configure(*s.app, s.options, duals, true);
@@ -452,7 +503,7 @@ Result IpoptSession::solve(const Eigen::VectorXd& z0, const Duals* duals) {
   const Ipopt::SmartPtr<Ipopt::TNLP> tnlp(Ipopt::GetRawPtr(s.nlp));
   const Ipopt::ApplicationReturnStatus status = s.started ? s.app->ReOptimizeTNLP(tnlp) : s.app->OptimizeTNLP(tnlp);
   s.started = true;
-  return collect(s.tr, *s.app, *s.nlp, status, z0, s.options, start, t_opt, before);
+  return collect(s.tr, *s.app, *s.nlp, status, z0, s.options, start, t_opt, before, errorText(s.ipopt_errors));
 }
 
 std::string_view hessianModeName(HessianMode mode) {

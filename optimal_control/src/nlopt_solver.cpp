@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <nlopt.hpp>
@@ -62,13 +63,17 @@ class ReducedNlp {
   double objective(unsigned n, const double* x, double* grad) {
     const Timer timer(function_seconds);
     ++evaluations;
-    const Eigen::VectorXd& z = expand(x);
-    if (grad) {
-      Eigen::VectorXd g(tr_.numVariables());
-      tr_.costGradient(z, g);
-      for (unsigned i = 0; i < n; ++i) grad[i] = g(free_[i]);
-    }
-    return tr_.cost(z);
+    double f = 0.0;
+    guarded([&] {
+      const Eigen::VectorXd& z = expand(x);
+      if (grad) {
+        Eigen::VectorXd g(tr_.numVariables());
+        tr_.costGradient(z, g);
+        for (unsigned i = 0; i < n; ++i) grad[i] = g(free_[i]);
+      }
+      f = tr_.cost(z);
+    });
+    return f;
   }
 
   // result[r] = sign (g_row - bound) for the rows of `set`; grad row-major (rows x n).
@@ -79,6 +84,9 @@ class ReducedNlp {
   };
   void rows(const std::vector<Row>& set, unsigned n, double* result, const double* x, double* grad) {
     const Timer timer(function_seconds);
+    guarded([&] { rowValues(set, n, result, x, grad); });
+  }
+  void rowValues(const std::vector<Row>& set, unsigned n, double* result, const double* x, double* grad) {
     const Eigen::VectorXd& z = expand(x);
     Eigen::VectorXd g(tr_.numConstraints());
     tr_.constraints(z, g);
@@ -110,8 +118,25 @@ class ReducedNlp {
 
   int evaluations = 0;
   double function_seconds = 0.0;  // wall time inside the callbacks
+  std::string error;              // what the first failed evaluation threw
 
  private:
+  // NLopt has no failed-evaluation return and cannot back off: a callback that throws ends the
+  // run. nlopt.hpp's wrappers would catch the exception but keep only its type ("nlopt
+  // failure"), so its message is kept here and NLopt is stopped by its own forced_stop; every
+  // later call (AUGLAG evaluates on after a forced stop) stops again without evaluating.
+  template <class F>
+  void guarded(F&& f) {
+    if (!error.empty()) throw nlopt::forced_stop();
+    try {
+      f();
+    } catch (const std::exception& e) {
+      error = e.what();
+      if (error.empty()) error = "an exception without a message";
+      throw nlopt::forced_stop();
+    }
+  }
+
   // Adds the lifetime of the scope to `total`.
   struct Timer {
     double& total;
@@ -197,11 +222,25 @@ Result solveNlopt(const Transcription& tr, const Eigen::VectorXd& z0, const Nlop
   r.function_seconds = nlp.function_seconds;
   r.solver_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_opt).count() - r.function_seconds;
+  if (!nlp.error.empty()) code = NLOPT_FORCED_STOP;  // whatever NLopt made of the stop
   r.status = nlopt_result_to_string(code);
   r.z = nlp.expand(x.data());
   r.iterations = nlp.evaluations;
   r.hessian = "none";
-  detail::complete(tr, r);
+  if (!nlp.error.empty()) {
+    // NLopt's x after a forced stop is its best point so far, which may be the failing one.
+    r.iterate = "last iterate";
+    r.detail = "stopped: an evaluation failed (" + nlp.error + "); NLopt cannot back off from it";
+    try {
+      detail::complete(tr, r);
+    } catch (const std::exception&) {
+      r.z = z0;
+      r.iterate = "none";
+      detail::complete(tr, r);
+    }
+  } else {
+    detail::complete(tr, r);
+  }
   // ROUNDOFF_LIMITED is NLopt's "halted because roundoff errors limited progress": the point may
   // be anywhere near the optimum, so it is not counted as converged even when it is feasible.
   const bool converged = code == NLOPT_SUCCESS || code == NLOPT_STOPVAL_REACHED || code == NLOPT_FTOL_REACHED ||

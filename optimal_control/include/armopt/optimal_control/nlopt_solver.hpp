@@ -30,6 +30,13 @@ struct NloptOptions {
   int max_slsqp_variables = 400;
 };
 
+/// Solves from z0. A failed solve is a Result with success false, never an exception. NLopt has
+/// no way to reject one evaluation and retry a shorter step (Ipopt backs off its line search,
+/// Ceres shrinks its trust region), so an exception from the dynamics or a path constraint
+/// (e.g. a non-physical state) stops the run at once, inside the callback, without crossing
+/// NLopt's C code: status "FORCED_STOP", detail "stopped: an evaluation failed (<its message>);
+/// ...", iterate "last iterate" (NLopt's best point so far) or "none" (z0) when that point cannot
+/// be evaluated either. Throws std::invalid_argument for a z0 of the wrong size or bad options.
 Result solveNlopt(const Transcription& transcription, const Eigen::VectorXd& z0,
                    const NloptOptions& options = {});
 
