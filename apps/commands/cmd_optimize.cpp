@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <iostream>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -85,6 +86,14 @@ int run(const OptimizeArgs& a, const GlobalOptions& global) {
 
   const OptimizeReport rep = optimize(problem, o);
   const auto& r = rep.result;
+  // An option Ipopt accepted by name and type but refused once solving started is bad input, as
+  // one refused up front: nothing is written.
+  if (r.status == "Invalid_Option") {
+    const auto p = r.detail.find("Ipopt: ");  // Ipopt's own words, when it gave any
+    throw std::invalid_argument("Ipopt refused an option (--ipopt or the problem's solver settings) when the solve "
+                                "started: " + (p == std::string::npos ? r.detail : r.detail.substr(p + 7)) +
+                                "; nothing written");
+  }
   const nlohmann::json summary = summaryJson(problem, rep);
 
   // The files are written whole (temporary name, then rename) even for a failed solve (the

@@ -39,6 +39,24 @@ std::string num(double v) {
   return buf;
 }
 
+// The time axis of the time-series plots: t - offset, so that 9 digits still resolve the rows
+// when the times sit far from zero (a log stamped in Unix time, t = 1e9 s, spans seconds: as
+// written, every row's time was the same 9-digit number and gnuplot found an empty x range).
+struct TimeAxis {
+  double offset = 0.0;
+  std::string label = "t (s)";
+};
+TimeAxis timeAxis(double t0, double t1) {
+  TimeAxis a;
+  if (std::max(std::abs(t0), std::abs(t1)) > 1e3 * (t1 - t0)) {
+    a.offset = t0;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "t - %.17g (s)", t0);
+    a.label = buf;
+  }
+  return a;
+}
+
 // A gnuplot single-quoted string (a quote inside is doubled).
 std::string quoted(const std::string& s) {
   std::string q = "'";
@@ -245,10 +263,11 @@ fs::path checkedOutputDirectory(const std::string& out_dir) {
 void writeTimeSeriesScript(const fs::path& dir, const oc::Trajectory& d, int n, const std::string& source,
                            const PlotResult& result) {
   const int rows = static_cast<int>(d.t.size());
-  const double t0 = d.t[0], t1 = d.t[rows - 1];
+  const TimeAxis axis = timeAxis(d.t[0], d.t[rows - 1]);
+  const double t0 = d.t[0] - axis.offset, t1 = d.t[rows - 1] - axis.offset;
   std::ostringstream dat;
   for (int r = 0; r < rows; ++r) {
-    dat << num(d.t[r]);
+    dat << num(d.t[r] - axis.offset);
     for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
     for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
     dat << ' ' << nodeOf(d, r) << '\n';
@@ -272,7 +291,7 @@ void writeTimeSeriesScript(const fs::path& dir, const oc::Trajectory& d, int n, 
   for (int panel = 0; panel < 3; ++panel) {
     const int first = 2 + panel * n;  // column of joint 1
     gp << "set ylabel '" << labels[panel] << "'\n";
-    if (panel == 2) gp << "set xlabel 't (s)'\n";
+    if (panel == 2) gp << "set xlabel " << quoted(axis.label) << "\n";
     gp << "plot for [j=1:n] 'traj.dat' using 1:(column(" << first - 1 << "+j)) with lines lw 1.5 lc j title sprintf('"
        << names[panel] << "%d', j), \\\n"
        << "  for [j=1:n] 'traj.dat' using 1:(column(" << node_col << ")==0 ? column(" << first - 1
@@ -293,13 +312,27 @@ struct PoseTimes {
   double dt = 0.04;
   std::vector<double> frames, snapshots;
 };
+// A trajectory longer than PlotOptions::max_span is refused before anything is drawn.
+void checkSpan(const oc::Trajectory& d, const std::string& source) {
+  const double t0 = d.t[0], t1 = d.t[d.t.size() - 1], span = t1 - t0;
+  if (span <= PlotOptions::max_span) return;
+  char buf[160];
+  std::snprintf(buf, sizeof buf, ": the rows span %.6g s (t = %.6g to %.6g s); armopt plot draws at most %.0e s", span,
+                t0, t1, PlotOptions::max_span);
+  throw std::invalid_argument(source + buf +
+                              " (28 h: beyond it a frame of the animation would outlast what a GIF can hold)");
+}
+
 PoseTimes poseTimes(double t0, double t1, const PlotOptions& o) {
   PoseTimes p;
-  const double span = t1 - t0;
-  p.delay = std::max(1, o.gif_delay_cs);
-  while (span / (p.delay / 100.0) + 1 > o.max_frames) ++p.delay;
+  const double span = t1 - t0;  // at most kMaxPlotSpan (checkedSpan)
+  // The smallest delay (cs) with span / delay + 1 <= max_frames, in closed form.
+  const int max_frames = std::max(2, o.max_frames);
+  const double needed = std::ceil(span * 100.0 / (max_frames - 1) * (1.0 - 1e-12));
+  p.delay = std::max(std::max(1, o.gif_delay_cs), static_cast<int>(needed));
   p.dt = p.delay / 100.0;
-  for (int k = 0; t0 + k * p.dt <= t1 + 1e-9 * std::max(1.0, span); ++k) p.frames.push_back(std::min(t0 + k * p.dt, t1));
+  const long count = static_cast<long>(std::floor((span + 1e-9 * std::max(1.0, span)) / p.dt)) + 1;
+  for (long k = 0; k < count; ++k) p.frames.push_back(std::min(t0 + static_cast<double>(k) * p.dt, t1));
   if (p.frames.back() < t1 - 1e-9 * std::max(1.0, span)) p.frames.push_back(t1);
   const int snapshots = std::max(2, o.snapshots);
   for (int s = 0; s < snapshots; ++s) p.snapshots.push_back(t0 + span * s / (snapshots - 1));
@@ -505,9 +538,10 @@ void render(const ad::Model& model, const oc::Trajectory& d, const fs::path& dir
 void writeTrackingScript(const fs::path& dir, const oc::Trajectory& d, const Eigen::MatrixXd& ref, int n,
                          const std::string& source) {
   const int rows = static_cast<int>(d.t.size());
+  const TimeAxis axis = timeAxis(d.t[0], d.t[rows - 1]);
   std::ostringstream dat;
   for (int r = 0; r < rows; ++r) {
-    dat << num(d.t[r]);
+    dat << num(d.t[r] - axis.offset);
     for (int j = 0; j < 2 * n; ++j) dat << ' ' << num(d.x(j, r));
     for (int j = 0; j < n; ++j) dat << ' ' << num(d.u(j, r));
     for (int j = 0; j < 3 * n; ++j) dat << ' ' << num(ref(r, j));
@@ -519,14 +553,15 @@ void writeTrackingScript(const fs::path& dir, const oc::Trajectory& d, const Eig
      << "set multiplot layout 3,1 title "
      << quoted(fs::path(source).filename().string() + ": closed-loop log (solid) against its reference (dashed)")
      << "\nset grid\nset key outside right top\nset lmargin 10\nset rmargin 14\n"
-     << "set xrange [" << num(d.t[0]) << ":" << num(d.t[rows - 1]) << "]\nn = " << n << "\n";
+     << "set xrange [" << num(d.t[0] - axis.offset) << ":" << num(d.t[rows - 1] - axis.offset) << "]\nn = " << n
+     << "\n";
   const char* labels[] = {"q (rad)", "qd (rad/s)", "u (N m)"};
   const char* names[] = {"q", "qd", "u"};
   const char* refs[] = {"_ref", "_ref", "_ff"};
   for (int panel = 0; panel < 3; ++panel) {
     const int own = 1 + panel * n, theirs = 1 + (3 + panel) * n;  // column before joint 1's
     gp << "set ylabel '" << labels[panel] << "'\n";
-    if (panel == 2) gp << "set xlabel 't (s)'\n";
+    if (panel == 2) gp << "set xlabel " << quoted(axis.label) << "\n";
     gp << "plot for [j=1:n] 'tracking.dat' using 1:(column(" << own << "+j)) with lines lw 1.5 lc j title sprintf('"
        << names[panel] << "%d', j), \\\n  for [j=1:n] 'tracking.dat' using 1:(column(" << theirs
        << "+j)) with lines lw 1.2 dt 2 lc j title sprintf('" << names[panel] << "%d" << refs[panel] << "', j)\n";
@@ -543,6 +578,7 @@ PlotResult plotTrajectory(const ad::Model& model, const oc::Trajectory& d, const
     throw std::invalid_argument("the trajectory has " + std::to_string(d.u.rows()) + " joints, the model " +
                                 std::to_string(model.nq()));
   // Everything that can be checked before gnuplot runs is checked first.
+  checkSpan(d, source);
   const fs::path out = checkedOutputDirectory(out_dir);
   const std::string gnuplot = findGnuplot(options.gnuplot);
   const int rows = static_cast<int>(d.t.size());
@@ -575,6 +611,7 @@ PlotResult plotTrackingLog(const ad::Model& model, const oc::Trajectory& motion,
       name += suffixes[block];
       ref.col(block * n + j - 1) = log.column(name);  // names the file and the column when absent
     }
+  checkSpan(motion, source);
   const fs::path out = checkedOutputDirectory(out_dir);
   const std::string gnuplot = findGnuplot(options.gnuplot);
   PlotResult result;

@@ -441,6 +441,53 @@ std::vector<Reproducer> reproducers() {
   duplicate.replace(duplicate.find("\"density\": 2700.0"), 17, "\"density\": -5, \"density\": 2700.0");
   t.push_back({"a duplicate key", {{"M.json", duplicate}}, sim("M.json", rest), true,
                {"M.json: links[0].density (link 1)", "duplicate key"}});
+
+  // The rest of the list, re-walked against HEAD.
+  const std::vector<std::string> dyn{"dynamics", "--model", "M.json", "--states", "S.csv", "--out", "D.csv"};
+  t.push_back({"dynamics on a model with gravity 1e30", {{"M.json", modelWith("/gravity", 1e30)}, {"S.csv", kStates}},
+               dyn, true, {"M.json: gravity", "1000.0 m/s^2", "1e+30"}});
+  t.push_back({"dynamics on a model with friction 1e7", {{"M.json", modelWith("/friction", 1e7)}, {"S.csv", kStates}},
+               dyn, true, {"M.json: friction", "10000.0 N m s/rad"}});
+  model("gravity 1e10 (15 s for 0.5 s of motion)", "/gravity", 1e10, true, {"M.json: gravity", "1000.0 m/s^2"});
+  json no_gravity = exampleModel(), no_friction = exampleModel();
+  no_gravity.erase("gravity");
+  no_friction.erase("friction");
+  t.push_back({"a model without gravity", {{"M.json", no_gravity.dump()}}, sim("M.json", rest), true,
+               {"M.json: gravity: missing"}});
+  t.push_back({"a model without friction", {{"M.json", no_friction.dump()}, {"S.csv", kStates}}, dyn, true,
+               {"M.json: friction: missing"}});
+  json big_axis = exampleModel();
+  big_axis["links"][1]["axis"] = {1e200, 0, 0};
+  t.push_back({"axis [1e200,0,0] is normalized", {{"M.json", big_axis.dump()}}, sim("M.json", rest), false, {}, 30.0});
+  const std::string header = "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n";
+  t.push_back({"plot, a time step of 1e300 s", {{"T.csv", header + "0,0,0,0,0,0,0,0,0,0\n1e300,0,0,0,0,0,0,0,0,0\n"}},
+               {"plot", "--traj", "T.csv", "--out", "pics"}, true, {"T.csv", "1e+300 s", "at most 1e+05 s"}});
+  t.push_back({"plot at t = 1e9 s",
+               {{"T.csv", header + "1e9,0,0.5,0,0,0,0,0,0,0\n1000000000.05,0.1,0.5,0,2,0,0,1,0,0\n"
+                                   "1000000000.1,0.2,0.5,0,2,0,0,1,0,0\n"}},
+               {"plot", "--traj", "T.csv", "--out", "pics"}, false, {}, 30.0});
+  const std::string mt1 = mt1With([](json&) {});
+  const std::string guess = header + "0,0,0,0,0,0,0,0,0,0\n2,0,0,0,0,0,0,0,0,0\n";
+  t.push_back({"optimize --out = --guess", {{"P.json", mt1}, {"G.csv", guess}},
+               {"optimize", "--problem", "P.json", "--out", "G.csv", "--guess", "G.csv"}, true, {"--out G.csv", "--guess"}});
+  t.push_back({"optimize --out = the problem's initial_guess",
+               {{"P.json", mt1With([](json& j) { j["initial_guess"] = {{"file", "G.csv"}}; })}, {"G.csv", guess}},
+               {"optimize", "--problem", "P.json", "--out", "./G.csv"}, true, {"--out", "initial_guess"}});
+  t.push_back({"optimize --out = the problem's model",
+               {{"P.json", mt1With([](json& j) { j["model"] = "M.json"; })}, {"M.json", exampleModel().dump()}},
+               {"optimize", "--problem", "P.json", "--out", "M.json"}, true, {"--out M.json", "the problem's model"}});
+  t.push_back({"optimize --summary = --out's duals", {{"P.json", mt1}},
+               {"optimize", "--problem", "P.json", "--out", "T.csv", "--summary", "T.duals.json"}, true,
+               {"--summary", "duals"}});
+  t.push_back({"--ipopt bogus=1", {{"P.json", mt1}},
+               {"optimize", "--problem", "P.json", "--out", "T.csv", "--ipopt", "bogus=1"}, true,
+               {"Ipopt option bogus", "no such option"}});
+  // Accepted by name and type, refused by Ipopt once the solve starts: Ipopt's own words, nothing
+  // written (no "last iterate", no summary).
+  t.push_back({"an Ipopt option refused at the start", {{"P.json", mt1}},
+               {"optimize", "--problem", "P.json", "--out", "T.csv", "--summary", "S.json", "--ipopt",
+                "linear_solver=ma57"},
+               true, {"Ipopt refused an option", "MA57 not available", "nothing written"}});  // Debian builds no HSL
   return t;
 }
 

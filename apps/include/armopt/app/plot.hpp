@@ -41,6 +41,10 @@ struct PlotOptions {
   double hold_end = 0.5;     // seconds the last pose is held before the GIF loops
   int snapshots = 6;         // poses in the filmstrip
   std::string gnuplot;       // the gnuplot executable; empty: $ARMOPT_GNUPLOT, else gnuplot on $PATH
+  // Longest span of rows drawn (s); longer is refused with std::invalid_argument. 1e5 s (28 h,
+  // also the span limit of an identification log): max_frames frames of it last 67 s each, and a
+  // GIF frame's delay field holds at most 655.35 s, so far longer spans cannot play at all.
+  static constexpr double max_span = 1e5;
 };
 
 struct PlotResult {
