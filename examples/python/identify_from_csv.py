@@ -35,11 +35,14 @@ def main():
     p.add_argument("--model", default=os.path.join(HERE, "..", "models", "arm3.json"))
     a = p.parse_args()
     model = armopt.Model.load(a.model)
-    log = a.log
-    if log is None:
-        log = os.path.join(tempfile.mkdtemp(prefix="armopt_identify_"), "log.csv")
-        record(model, log)
-    fit = armopt.identify(model, log)
+    if a.log is None:
+        # The demo's log lives only as long as the run (a test runs this example).
+        with tempfile.TemporaryDirectory(prefix="armopt_identify_") as d:
+            log = os.path.join(d, "log.csv")
+            record(model, log)
+            fit = armopt.identify(model, log)
+    else:
+        fit = armopt.identify(model, a.log)
     print(fit.report())
     for name, value, std in zip(fit.parameters, fit.estimate, fit.std):
         print(f"{name:>10s} = {value:.6g} +- {std:.2g}")

@@ -21,7 +21,8 @@ PROBLEMS = [os.path.join(HERE, "..", "..", "examples", "problems", p) for p in (
 
 def main():
     cli, runs = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 5
-    out = os.path.join(tempfile.mkdtemp(prefix="armopt_bench_"), "t.csv")
+    tmp = tempfile.TemporaryDirectory(prefix="armopt_bench_")  # removed when main returns
+    out = os.path.join(tmp.name, "t.csv")
     for problem in PROBLEMS:
         py, py_wall, cxx, costs = [], [], [], set()
         for _ in range(runs):

@@ -40,7 +40,8 @@ def numbers(a, b):
 
 def main():
     cli, runs = sys.argv[1], int(sys.argv[2]) if len(sys.argv) > 2 else 3
-    d = tempfile.mkdtemp()
+    tmp = tempfile.TemporaryDirectory(prefix="armopt_bench_")  # removed when main returns
+    d = tmp.name
     with open(os.path.join(SRC, "examples", "problems", "min_torque.json")) as f:
         problem = json.load(f)
     # a short rest-to-rest problem (2 s, 20 intervals), as python/tests/test_track.py

@@ -19,18 +19,28 @@ const std::string kProblem = sourcePath("examples/problems/swing_up.json");
 
 class CliTrack : public CliTest {
  protected:
-  // SU-1's optimum, solved once into a directory of its own (the tests' work directories differ).
+  // SU-1's optimum, solved once per process into a directory of its own (the tests' work
+  // directories differ), removed when the process exits.
   static const std::string& su1Trajectory() {
-    static const std::string path = [] {
-      std::string dir = (fs::temp_directory_path() / "armopt_cli_track_XXXXXX").string();
-      if (!::mkdtemp(dir.data())) throw std::runtime_error("mkdtemp failed");
-      const std::string traj = dir + "/su1.csv";
+    struct SharedDir {
+      std::string path = (fs::temp_directory_path() / "armopt_cli_track_XXXXXX").string();
+      SharedDir() {
+        if (!::mkdtemp(path.data())) throw std::runtime_error("mkdtemp failed");
+      }
+      ~SharedDir() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+      }
+    };
+    static const SharedDir dir;
+    static const std::string traj = [] {
+      const std::string t = dir.path + "/su1.csv";
       const std::string cmd = shellQuote(ARMOPT_EXE) + " optimize --problem " + shellQuote(kProblem) + " --out " +
-                              shellQuote(traj) + " >/dev/null 2>&1";
+                              shellQuote(t) + " >/dev/null 2>&1";
       if (std::system(cmd.c_str()) != 0) throw std::runtime_error("armopt optimize of SU-1 failed");
-      return traj;
+      return t;
     }();
-    return path;
+    return traj;
   }
 
   RunResult track(std::initializer_list<std::string> extra, const std::string& out = "log.csv",
