@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <span>
 #include <stdexcept>
+#include <string>
 #include <utility>
 
 namespace armopt::dynamics {
@@ -130,6 +132,53 @@ void validate(const Model& model, const Eigen::VectorXd& x0, const Input& input,
     throw std::invalid_argument("simulate: rk4_step must be a positive number of seconds, got " + formatNumber(o.rk4_step));
 }
 
+// Stops a DOPRI5 run whose step size has collapsed (SimulateOptions::max_steps says when) long
+// before the step cap: a stiff model within the limits (a milligram link under friction 1e4:
+// its friction over its inertia, ~1e15 /s, holds the explicit method's step near 3.3e-15 s) would
+// otherwise spend the whole cap, seconds of CPU, to reach t ~ 3e-8 s. Hairer's stiffness test
+// (dopri5.f, NSTIFF: h * lambda > 3.25) would also flag a stiff run that does finish (a light
+// link under friction 1e3: ~1e6 steps for 1 s), so the test here is whether the run can finish.
+class PaceGuard {
+  static std::string brief(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.3g", v);
+    return buf;
+  }
+
+ public:
+  PaceGuard(const core::IntegratorStats& stats, double t_end, long max_steps)
+      : stats_(stats), t_end_(t_end), max_steps_(max_steps), window_(std::max(10000L, max_steps / 100)),
+        next_(window_) {}
+  // Called with each evaluation's time (a stage time: within one step of the solution's).
+  void check(double t) {
+    if (stats_.steps < next_) return;
+    const long steps = stats_.steps, window = steps - steps_;
+    const double advanced = t - t_, remaining = t_end_ - t;
+    const double projected = static_cast<double>(steps) +
+                             (advanced > 0.0 ? static_cast<double>(window) * remaining / advanced : INFINITY);
+    if (projected > kFactor * static_cast<double>(max_steps_))
+      throw core::IntegrationError(
+          "simulate: the step size has collapsed: the last " + std::to_string(window) + " steps advanced " +
+              brief(advanced) + " s, so the remaining " + brief(remaining) + " s would take ~" +
+              brief(projected) + " steps, over " + std::to_string(static_cast<long>(kFactor)) +
+              " x max_steps = " + std::to_string(max_steps_) + "; stopped at t = " + brief(t) +
+              ". The model is too stiff for an explicit integrator (friction or stiffness far above a "
+              "link's inertia) or near-singular",
+          t);
+    steps_ = steps;
+    t_ = t;
+    next_ = steps + window_;
+  }
+
+ private:
+  static constexpr double kFactor = 10.0;  // a run may speed up 10x and still be stopped wrongly
+  const core::IntegratorStats& stats_;
+  double t_end_;
+  long max_steps_, window_, next_;
+  long steps_ = 0;
+  double t_ = 0.0;
+};
+
 // The right-hand side xdot = (qd, aba(q, qd, u(t, x))); `inputAt(t, x, u)` fills u. Allocation-free.
 template <class InputAt>
 struct ArmRhs {
@@ -138,7 +187,9 @@ struct ArmRhs {
   Eigen::VectorXd& u;
   InputAt inputAt;
   int n;
+  PaceGuard* guard = nullptr;  // DOPRI5 runs only
   void operator()(double t, const Eigen::VectorXd& x, Eigen::VectorXd& xdot) {
+    if (guard) guard->check(t);
     inputAt(t, x, u);
     xdot.head(n) = x.tail(n);
     xdot.tail(n) = aba(model, data, x.head(n), x.tail(n), u);
@@ -178,6 +229,8 @@ SimulationLog run(const Model& model, const Eigen::VectorXd& x0, const Eigen::Ve
     d.atol = o.atol;
     d.max_steps = o.max_steps;
     Dopri5 solver(2 * n, d);
+    PaceGuard guard(solver.stats(), t_end, o.max_steps);
+    rhs.guard = &guard;
     solver.integrate(rhs, 0.0, t_end, x, outputs, record, breakpoints);
     log.stats = solver.stats();
   } else {

@@ -459,6 +459,20 @@ std::vector<Reproducer> reproducers() {
   json big_axis = exampleModel();
   big_axis["links"][1]["axis"] = {1e200, 0, 0};
   t.push_back({"axis [1e200,0,0] is normalized", {{"M.json", big_axis.dump()}}, sim("M.json", rest), false, {}, 30.0});
+  // Stiff models within the limits (dynamics/simulate.hpp, max_steps): one that cannot finish
+  // stops as soon as its pace says so, one that can (~1.7e5 steps) still simulates.
+  json milligram = exampleModel(), light = exampleModel();
+  milligram["friction"] = 1e4;
+  milligram["links"][2]["size"] = {0.01, 0.01, 0.01};
+  milligram["links"][2]["density"] = 1.0;
+  milligram["links"][2]["b"] = {0.0, 0.005, 0.0};
+  light["friction"] = 1e3;
+  light["links"][2]["size"] = {0.02, 0.1, 0.02};
+  light["links"][2]["b"] = {0.0, 0.05, 0.0};
+  t.push_back({"a 1 mg link under friction 1e4 (cannot finish)", {{"M.json", milligram.dump()}}, sim("M.json", rest),
+               true, {"step size has collapsed", "max_steps = 2000000", "too stiff"}});
+  t.push_back({"a light link under friction 1e3 (stiff, finishes)", {{"M.json", light.dump()}}, sim("M.json", rest),
+               false, {}, 30.0});
   const std::string header = "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n";
   t.push_back({"plot, a time step of 1e300 s", {{"T.csv", header + "0,0,0,0,0,0,0,0,0,0\n1e300,0,0,0,0,0,0,0,0,0\n"}},
                {"plot", "--traj", "T.csv", "--out", "pics"}, true, {"T.csv", "1e+300 s", "at most 1e+05 s"}});

@@ -81,8 +81,12 @@ struct SimulateOptions {
   // DOPRI5 step budget for the whole run (accepted + rejected), a guard against a run that cannot
   // finish (stiff, singular): past it IntegrationError names the cap and the time reached.
   // 2e6: ten minutes of an input table at 1 kHz (every row is a breakpoint: one or two steps
-  // each) with a margin, while a 10 s log of the default arm at 100 Hz needs ~3000; a hopeless
-  // run of the 3-link arm stops after ~10 s of CPU (1e7, the former cap, took over a minute).
+  // each) with a margin, while a 10 s log of the default arm at 100 Hz needs ~3000 and a light
+  // link (0.02 x 0.1 x 0.02 m) under friction 1e3, stiff but finishable, ~1e6 for 1 s. A run
+  // whose step size has collapsed stops long before the cap: every max(1e4, max_steps / 100)
+  // steps the pace of the last window is projected to the end, and a projection over 10 x
+  // max_steps ends the run with IntegrationError saying so (a 1 mg link under friction 1e4 stops
+  // after 2e4 steps instead of at the cap; README, Command line, has the times).
   long max_steps = 2'000'000;
   // Largest RK4 step (s). 1 ms: the default arm's fastest motions (swinging periods ~1 s, speeds of
   // a few rad/s) are resolved with a local error ~(h/tau)^5 ~ 1e-12 per step; sample intervals and
