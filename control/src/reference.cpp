@@ -67,6 +67,10 @@ TrackingReference::TrackingReference(std::shared_ptr<const oc::ContinuousDynamic
   const Eigen::VectorXd w = oc::interpolateSolution(*tr_, z_, on_ticks);
   x_ref_.resize(nx_, ticks_ + 1);
   for (int k = 0; k <= ticks_; ++k) x_ref_.col(k) = w.segment(on_ticks.stateIndex(k), nx_);
+  // The held torque of period k: the period mean of the plan's control, then clamped to the box.
+  // Since the integral of |u(t) - c|^2 over the period is that of |u - mean|^2 plus h |mean - c|^2,
+  // the clamped mean is the feasible constant closest to the plan in L2 (clamping the samples
+  // first would not be: it biases the mean wherever a Hermite-Simpson quadratic leaves the box).
   u_ff_.resize(nu_, ticks_);
   for (int k = 0; k < ticks_; ++k) {
     meanControl(tickTime(k), tickTime(k + 1), u_ff_.col(k));
