@@ -162,7 +162,7 @@ class PaceGuard {
               brief(advanced) + " s, so the remaining " + brief(remaining) + " s would take ~" +
               brief(projected) + " steps, over " + std::to_string(static_cast<long>(kFactor)) +
               " x max_steps = " + std::to_string(max_steps_) + "; stopped at t = " + brief(t) +
-              ". The model is too stiff for an explicit integrator (friction or stiffness far above a "
+              " s. The model is too stiff for an explicit integrator (friction or stiffness far above a "
               "link's inertia) or near-singular",
           t);
     steps_ = steps;
@@ -171,7 +171,8 @@ class PaceGuard {
   }
 
  private:
-  static constexpr double kFactor = 10.0;  // a run may speed up 10x and still be stopped wrongly
+  // The margin: only a run whose pace would later improve more than tenfold is stopped wrongly.
+  static constexpr double kFactor = 10.0;
   const core::IntegratorStats& stats_;
   double t_end_;
   long max_steps_, window_, next_;
