@@ -18,6 +18,7 @@ add_library(armopt_control
   src/track.cpp
   src/mpc.cpp
   src/kalman.cpp
+  src/parallel.cpp
 )
 add_library(armopt::control ALIAS armopt_control)
 armopt_precompile_headers(armopt_control library ${ARMOPT_PCH_LIBRARY})
@@ -28,7 +29,8 @@ target_include_directories(armopt_control PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
 target_compile_features(armopt_control PUBLIC cxx_std_20)
-# std::thread for the region-of-attraction sampling and the Monte Carlo batch. The arm layer
+# std::thread for the region-of-attraction sampling, the Monte Carlo batch and the TVLQR period
+# maps (src/parallel.cpp). The arm layer
 # (PUBLIC): the tracking reference is built from its problems and trajectories, and its headers
 # appear in control's.
 find_package(Threads REQUIRED)

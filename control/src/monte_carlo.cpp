@@ -1,5 +1,6 @@
 // The Monte Carlo batch of monte_carlo.hpp: plants on worker threads, quantiles, the worst plant.
 #include "armopt/control/monte_carlo.hpp"
+#include "armopt/control/parallel.hpp"
 
 #include "armopt/core/integrators.hpp"
 #include "armopt/core/json.hpp"
@@ -7,14 +8,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
 
 namespace armopt::control {
 namespace {
@@ -63,37 +60,20 @@ double quantile(std::vector<double> values, double p) {
 MonteCarloResult runMonteCarlo(const PlantDistribution& distribution, const TrackingReference& reference,
                                const Controller& controller, const MonteCarloOptions& options) {
   if (options.plants < 1) throw std::invalid_argument("runMonteCarlo: plants must be >= 1");
-  if (options.threads < 0) throw std::invalid_argument("runMonteCarlo: threads must be >= 0 (0 = all cores)");
   const auto start = std::chrono::steady_clock::now();
   const int n = options.plants;
-  int threads = options.threads > 0 ? options.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, n);
-  if (!controller.threadSafe()) threads = 1;  // e.g. MPC: Ipopt with sequential MUMPS
+  const int requested = workerCount(options.threads, n, "runMonteCarlo");  // refuses threads < 0
+  // A controller that is not thread-safe runs its plants serially (MPC: Ipopt with sequential MUMPS).
+  const int threads = controller.threadSafe() ? requested : 1;
 
   MonteCarloResult result;
   result.plants.resize(static_cast<std::size_t>(n));
-  std::atomic<int> next{0};
-  std::exception_ptr error;
-  std::mutex error_mutex;
-  const auto work = [&] {
-    try {
-      const std::unique_ptr<Controller> c = controller.clone();
-      for (int i = next++; i < n; i = next++)
-        result.plants[static_cast<std::size_t>(i)] = runPlant(distribution, reference, *c, options, i);
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(error_mutex);
-      if (!error) error = std::current_exception();
-      next = n;  // the others stop after their current plant
-    }
-  };
-  if (threads == 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-    for (std::thread& t : pool) t.join();
-  }
-  if (error) std::rethrow_exception(error);
+  std::vector<std::unique_ptr<Controller>> clones(static_cast<std::size_t>(threads));
+  forEachTask(n, threads, [&](int i, int worker) {
+    std::unique_ptr<Controller>& c = clones[static_cast<std::size_t>(worker)];
+    if (!c) c = controller.clone();
+    result.plants[static_cast<std::size_t>(i)] = runPlant(distribution, reference, *c, options, i);
+  });
 
   std::vector<double> errors;
   errors.reserve(static_cast<std::size_t>(n));

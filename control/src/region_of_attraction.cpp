@@ -1,21 +1,19 @@
 // Region of attraction by sampling and bisection, simulated in parallel with per-sample seeds.
 #include "armopt/control/region_of_attraction.hpp"
+#include "armopt/control/parallel.hpp"
 #include "riccati_internal.hpp"
 
 #include "armopt/dynamics/aba.hpp"
 #include "armopt/dynamics/data.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
-#include <exception>
 #include <limits>
-#include <mutex>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <thread>
 
 namespace armopt::control {
 namespace {
@@ -131,38 +129,20 @@ struct Deviations {
 Deviations simulateAll(const dynamics::Model& model, const EquilibriumLqr& c, const Eigen::VectorXd& u_min,
                        const Eigen::VectorXd& u_max, double radius, const RegionOfAttractionOptions& o) {
   const int n = o.samples;
-  int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min(threads, n);
+  const int threads = workerCount(o.threads, n, "estimateRegionOfAttraction");
   Deviations out;
   out.values.assign(static_cast<std::size_t>(n), 0.0);
-  std::atomic<int> next{0};
-  std::atomic<long> evaluations{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
-  // Samples are handed out one at a time (they differ widely in cost); each writes only its slot.
-  auto work = [&]() {
-    try {
-      ClosedLoop loop(model, c, u_min, u_max, o.integrator);
-      for (int j = next++; j < n; j = next++) {
-        const Eigen::VectorXd dq = radius * sampleDirection(o.seed, static_cast<std::uint64_t>(j), model.nq());
-        out.values[static_cast<std::size_t>(j)] = loop.finalDeviation(dq, o.horizon);
-      }
-      evaluations += loop.evaluations();
-    } catch (...) {
-      const std::lock_guard<std::mutex> lock(failure_mutex);
-      if (!failure) failure = std::current_exception();
-      next = n;
-    }
-  };
-  if (threads == 1) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    pool.reserve(static_cast<std::size_t>(threads));
-    for (int t = 0; t < threads; ++t) pool.emplace_back(work);
-    for (auto& t : pool) t.join();
-  }
-  if (failure) std::rethrow_exception(failure);
+  // One simulator per worker, made by its first sample; each sample writes only its slot.
+  std::vector<std::optional<ClosedLoop>> loops(static_cast<std::size_t>(threads));
+  forEachTask(n, threads, [&](int j, int worker) {
+    std::optional<ClosedLoop>& loop = loops[static_cast<std::size_t>(worker)];
+    if (!loop) loop.emplace(model, c, u_min, u_max, o.integrator);
+    const Eigen::VectorXd dq = radius * sampleDirection(o.seed, static_cast<std::uint64_t>(j), model.nq());
+    out.values[static_cast<std::size_t>(j)] = loop->finalDeviation(dq, o.horizon);
+  });
+  long evaluations = 0;
+  for (const std::optional<ClosedLoop>& loop : loops)
+    if (loop) evaluations += loop->evaluations();
   out.evaluations = evaluations;
   return out;
 }

@@ -1,5 +1,6 @@
 // TVLQR: period-map Jacobians along the reference, the backward Riccati recursion, export.
 #include "armopt/control/tvlqr.hpp"
+#include "armopt/control/parallel.hpp"
 
 #include "riccati_internal.hpp"
 
@@ -10,14 +11,10 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
-#include <exception>
 #include <memory>
 #include <stdexcept>
 #include <string>
-#include <system_error>
-#include <thread>
 #include <vector>
 
 namespace armopt::control {
@@ -135,46 +132,22 @@ void mapChunk(PeriodMap& map, int c, Tvlqr& g, Eigen::VectorXd& x_next) {
   }
 }
 
-// Every period's map, the chunks handed out in turn to one thread per map in `maps` (each slot
-// written by one thread only); a failure is rethrown from the first failing chunk, whatever the
-// thread count.
+// Every period's map, the chunks shared out among the maps in `maps`, one worker each (each slot
+// written by one worker only; a failure is that of the first failing chunk, whatever the count).
 void mapAllPeriods(std::vector<std::unique_ptr<PeriodMap>>& maps, Tvlqr& g) {
   const int N = static_cast<int>(g.A.size()), nx = static_cast<int>(g.x_ref.rows());
   const int chunks = (N + kTvlqrPeriodsPerChunk - 1) / kTvlqrPeriodsPerChunk;
-  std::atomic<int> next{0};
-  std::vector<std::exception_ptr> errors(static_cast<std::size_t>(chunks));
-  const auto work = [&](PeriodMap& map) {
-    Eigen::VectorXd x_next(nx);
-    for (int c = next++; c < chunks; c = next++) {
-      try {
-        mapChunk(map, c, g, x_next);
-      } catch (...) {
-        errors[static_cast<std::size_t>(c)] = std::current_exception();
-      }
-    }
-  };
-  std::vector<std::thread> threads;
-  threads.reserve(maps.size() - 1);
-  for (std::size_t t = 1; t < maps.size(); ++t) {
-    try {
-      threads.emplace_back(work, std::ref(*maps[t]));
-    } catch (const std::system_error&) {
-      break;  // no more threads: those running (this one at least) take the remaining chunks
-    }
-  }
-  work(*maps[0]);
-  for (std::thread& t : threads) t.join();
-  for (const std::exception_ptr& e : errors)
-    if (e) std::rethrow_exception(e);
+  std::vector<Eigen::VectorXd> x_next(maps.size(), Eigen::VectorXd(nx));
+  forEachTask(chunks, static_cast<int>(maps.size()), [&](int c, int worker) {
+    const auto w = static_cast<std::size_t>(worker);
+    mapChunk(*maps[w], c, g, x_next[w]);
+  });
 }
 
-// Threads for `chunks` chunks: `requested` (0: all cores), at most one per chunk.
+// Threads for the design's chunks: `requested` (0: all cores), at most one per chunk.
 int designThreads(int requested, int periods) {
-  if (requested < 0)
-    throw std::invalid_argument("designTvlqr: threads must be >= 0 (0: all cores), got " + std::to_string(requested));
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  const int chunks = std::max(1, (periods + kTvlqrPeriodsPerChunk - 1) / kTvlqrPeriodsPerChunk);
-  return std::min(requested == 0 ? cores : requested, chunks);
+  return workerCount(requested, std::max(1, (periods + kTvlqrPeriodsPerChunk - 1) / kTvlqrPeriodsPerChunk),
+                     "designTvlqr");
 }
 
 // The design along `reference` with the period maps of `maps` (one per thread; sizes checked by
