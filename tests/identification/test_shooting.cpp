@@ -12,7 +12,9 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <random>
+#include <utility>
 #include <vector>
 
 namespace ai = armopt::identification;
@@ -20,6 +22,25 @@ namespace ad = armopt::dynamics;
 using armopt::test::LogSpec;
 
 namespace {
+
+// A residual block that counts the evaluations its inner block refused (returned false for).
+class CountingCost final : public ceres::CostFunction {
+ public:
+  explicit CountingCost(std::unique_ptr<ceres::CostFunction> inner) : inner_(std::move(inner)) {
+    *mutable_parameter_block_sizes() = inner_->parameter_block_sizes();
+    set_num_residuals(inner_->num_residuals());
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const bool ok = inner_->Evaluate(parameters, residuals, jacobians);
+    if (!ok) ++refused_;
+    return ok;
+  }
+  int refused() const { return refused_; }
+
+ private:
+  std::unique_ptr<ceres::CostFunction> inner_;
+  mutable int refused_ = 0;
+};
 
 double maxAngleError(const ai::Log& log, double max_substep) {
   const ad::Model truth = armopt::test::trueArm();
@@ -189,4 +210,41 @@ TEST(Shooting, ANegativeDensityStepIsRefusedWithoutAnExceptionThroughCeres) {
   ceres::Solver::Summary summary;
   EXPECT_NO_THROW(ceres::Solve(o, &problem, &summary));
   EXPECT_EQ(summary.termination_type, ceres::FAILURE) << summary.message;  // no step from a refused start
+
+  // Started at a physical point, density 2 at 3x nominal, the first trust-region steps overshoot
+  // into a negative density: those evaluations are refused, Ceres treats each as a step of
+  // infinite cost and shrinks its radius, and the fit still lands where the fit from the nominal
+  // start does. That one lands ~4e-9 from the truth (the estimator's RK4 against the DOPRI5 truth
+  // of this noise-free log); the refused steps must not move it on that scale (bound 1e-7).
+  auto fitFrom = [&](double density2, int& refused) {
+    Eigen::VectorXd t = nominal_theta, x0 = armopt::test::startState();
+    t[1] = density2;
+    std::vector<double*> b;
+    for (int j = 0; j < map.nf(); ++j) b.push_back(&t[j]);
+    b.push_back(x0.data());
+    ceres::Problem p;
+    auto* counting = new CountingCost(std::make_unique<ai::detail::ShootingCost>(
+        map, log, 0, last, false, ai::detail::Weights{}, ai::kDefaultMaxSubstep));
+    p.AddResidualBlock(counting, nullptr, b);
+    ceres::Solver::Options so;
+    so.max_num_iterations = 50;
+    so.logging_type = ceres::SILENT;
+    ceres::Solver::Summary ss;
+    EXPECT_NO_THROW(ceres::Solve(so, &p, &ss));
+    EXPECT_EQ(ss.termination_type, ceres::CONVERGENCE) << ss.message;
+    refused = counting->refused();
+    return t;
+  };
+  int refused_nominal = -1, refused_far = -1;
+  const Eigen::VectorXd from_nominal = fitFrom(nominal_theta[1], refused_nominal);
+  const Eigen::VectorXd from_far = fitFrom(3.0 * nominal_theta[1], refused_far);
+  EXPECT_EQ(refused_nominal, 0);
+  EXPECT_GT(refused_far, 0) << "the steps from 3x nominal should have entered a negative density";
+  const ad::Model true_arm = armopt::test::trueArm();
+  const Eigen::VectorXd truth = map.scaled(Eigen::Vector4d(true_arm.links[0].density, true_arm.links[1].density,
+                                                           true_arm.links[2].density, true_arm.friction[0]));
+  EXPECT_LT((from_nominal - truth).cwiseAbs().maxCoeff(), 1e-7) << from_nominal.transpose();
+  EXPECT_LT((from_far - from_nominal).cwiseAbs().maxCoeff(), 1e-7) << from_far.transpose();
+  std::printf("refused steps from 3x nominal density 2: %d; |theta - truth| %.2e\n", refused_far,
+              (from_far - truth).cwiseAbs().maxCoeff());
 }
