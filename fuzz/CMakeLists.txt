@@ -23,7 +23,11 @@ function(armopt_fuzzer name dictionary)
     COMMAND ${name} -max_total_time=${ARMOPT_FUZZ_SECONDS} -timeout=10 -rss_limit_mb=2048 -max_len=8192
             -dict=${CMAKE_CURRENT_SOURCE_DIR}/${dictionary} -artifact_prefix=${artifacts}/${name}-
             -print_final_stats=1 ${found} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
-  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 300)
+  # The inputs' scratch directories (fuzz_input.hpp) under the build tree: a run that libFuzzer ends
+  # without static destructors (a crash, a timeout) leaves its directory there, not in /tmp.
+  set(scratch ${CMAKE_CURRENT_BINARY_DIR}/scratch)
+  file(MAKE_DIRECTORY ${scratch})
+  set_tests_properties(${name} PROPERTIES LABELS fuzz TIMEOUT 300 ENVIRONMENT TMPDIR=${scratch})
 endfunction()
 
 armopt_fuzzer(fuzz_model json.dict armopt::dynamics)
