@@ -30,7 +30,6 @@ pybind11_add_module(armopt_python MODULE NO_EXTRAS
   src/module.cpp
   src/dynamics.cpp
   src/planning.cpp
-  src/control.cpp
 )
 set_target_properties(armopt_python PROPERTIES
   OUTPUT_NAME _armopt
@@ -41,10 +40,30 @@ set_target_properties(armopt_python PROPERTIES
 # C++ libraries: -O1 compiles them ~20 % faster (planning.cpp: 32.8 s -> 26.1 s of CPU, -Os 29.2 s)
 # for no runtime that matters. module.cpp and dynamics.cpp stay at the build type's level: the
 # argument checks and the fast dynamics calls are there.
+#
+# The control bindings are three files by topic (control_design.cpp, control_tracking.cpp,
+# control_track.cpp) compiled as one unit (UNITY_BUILD; in an object library, because CMake leaves a
+# file with COMPILE_OPTIONS of its own out of a unity source): every pybind11 unit parses the
+# pybind11, Eigen and NumPy headers again and emits pybind11's out-of-line internals again, which
+# made each extra unit cost about as much as the bindings themselves (figures: README.md, "Python").
+add_library(armopt_python_control OBJECT src/control_design.cpp src/control_tracking.cpp src/control_track.cpp)
+set_target_properties(armopt_python_control PROPERTIES
+  UNITY_BUILD ON
+  UNITY_BUILD_BATCH_SIZE 0
+  POSITION_INDEPENDENT_CODE ON
+  CXX_VISIBILITY_PRESET hidden
+  VISIBILITY_INLINES_HIDDEN ON)
+target_link_libraries(armopt_python_control PRIVATE
+  pybind11::module armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(src/planning.cpp src/control.cpp PROPERTIES COMPILE_OPTIONS -O1)
+  set_source_files_properties(src/planning.cpp PROPERTIES COMPILE_OPTIONS -O1)
+  target_compile_options(armopt_python_control PRIVATE -O1)
 endif()
-target_link_libraries(armopt_python PRIVATE
+# The control unit's object through $<TARGET_OBJECTS>, which puts it after the module's own objects
+# (linking the object library itself would put it first): the linker keeps the first copy of an
+# inline function several units emit (pybind11's dispatcher, the Eigen casters), module.cpp's at the
+# build type's level, as before.
+target_link_libraries(armopt_python PRIVATE $<TARGET_OBJECTS:armopt_python_control>
   armopt::dynamics armopt::arm_optimal_control armopt::identification armopt::control armopt_warnings)
 # The static libraries' symbols stay inside the module: without this they are interposable
 # exports of a shared object and every call between their functions goes through the PLT (1,200

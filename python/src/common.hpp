@@ -103,10 +103,12 @@ using ModelPtr = std::shared_ptr<ModelHandle>;
 // __setstate__ gets is checked for its type and length: a foreign state raises ValueError.
 py::tuple pickleState(py::handle state, std::size_t fields, const char* type);
 
-// Binders, one per unit.
+// Binders, one per file (module.cpp calls them in this order).
 void bindDynamics(py::module_& m);
 void bindPlanning(py::module_& m);
-void bindControl(py::module_& m);
+void bindControlDesign(py::module_& m);
+void bindControlTracking(py::module_& m);
+void bindControlTrack(py::module_& m);
 void bindResults(py::module_& m);
 
 }  // namespace armopt::python

@@ -1,6 +1,6 @@
 // The _armopt extension module: argument conversion (common.hpp), exception translation and the
-// module definition. The API itself is bound in dynamics.cpp, planning.cpp and control.cpp (and the
-// Ipopt lock in results.inc, beside the results' pickled states).
+// module definition. The API itself is bound in dynamics.cpp, planning.cpp and the control_*.cpp
+// files (and the Ipopt lock in results.inc, beside the results' pickled states).
 #include "common.hpp"
 
 #include <nlohmann/json.hpp>
@@ -142,6 +142,8 @@ PYBIND11_MODULE(_armopt, m) {
       "singular or diverging run); the message gives the time reached.";
   ap::bindDynamics(m);
   ap::bindPlanning(m);
-  ap::bindControl(m);
+  ap::bindControlDesign(m);
+  ap::bindControlTracking(m);
+  ap::bindControlTrack(m);
   ap::bindResults(m);
 }

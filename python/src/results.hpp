@@ -1,4 +1,5 @@
-// Result objects shared by the binding units (planning.cpp makes them, control.cpp reads them).
+// Result objects shared by the binding units (planning.cpp makes them, control_tracking.cpp and
+// control_track.cpp read them).
 #pragma once
 
 #include <atomic>

@@ -4,7 +4,8 @@
 //
 // Compiled as part of planning.cpp (which includes it at its end), not as a unit of its own: a unit
 // costs ~10 s of CPU more for the pybind11 and Eigen headers it would parse again (measured: 14 s
-// alone, 4 s inside planning.cpp); control.cpp, the module's longest unit, is left as it was.
+// alone, 4 s inside planning.cpp); the control bindings, the module's longest unit, are left as
+// they were.
 #pragma once
 
 #include "common.hpp"
@@ -16,6 +17,7 @@
 #include "armopt/arm_optimal_control/problem_file.hpp"
 #include "armopt/control/reference.hpp"
 #include "armopt/core/json_reader.hpp"
+#include "control.hpp"
 #include "results.hpp"
 #include "track_result.hpp"
 

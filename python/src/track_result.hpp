@@ -1,5 +1,6 @@
-// The tracking reference and track_trajectory()'s result (control.cpp makes them; results.inc,
-// compiled in planning.cpp, pickles them), apart from results.hpp for their control headers.
+// The tracking reference and track_trajectory()'s result (control_tracking.cpp and control_track.cpp
+// make them; results.inc, compiled in planning.cpp, pickles them), apart from results.hpp for their
+// control headers.
 #pragma once
 
 #include <memory>
@@ -36,9 +37,5 @@ struct TrackHandle {
 // nominal run and the Monte Carlo batch as their own (picklable) Python objects.
 pybind11::tuple trackState(const TrackHandle& handle);
 std::shared_ptr<TrackHandle> trackFromState(const pybind11::tuple& state);
-
-// Integrator options as the other control states carry them (results.inc).
-pybind11::tuple dopri5State(const core::Dopri5Options& options);
-core::Dopri5Options dopri5FromState(pybind11::handle state);
 
 }  // namespace armopt::python
