@@ -93,6 +93,10 @@ target_include_directories(armopt_nomalloc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(armopt_nomalloc_tests PRIVATE armopt::dynamics armopt::core GTest::gtest GTest::gtest_main
   armopt_warnings)
 target_compile_options(armopt_nomalloc_tests PRIVATE ${ARMOPT_TEST_OPTIMIZATION})
+# The module tests' definitions too: the shared test PCH is only used by units defined alike.
+target_compile_definitions(armopt_nomalloc_tests PRIVATE
+  ARMOPT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  ARMOPT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 armopt_precompile_headers(armopt_nomalloc_tests test ${ARMOPT_PCH_TEST})
 gtest_discover_tests(armopt_nomalloc_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS dynamics)
 

@@ -342,16 +342,18 @@ const char* kStates = "q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n0.1,0.2,0.3,0,0,0,0,0,0\n0
 
 std::string justAbove(double v) { return json(std::nextafter(v, INFINITY)).dump(); }
 
-std::vector<Reproducer> reproducers() {
-  const std::string grid_d = "0.2", grid_r = "10";
-  auto sim = [&](const std::string& model, const std::string& x0, std::vector<std::string> extra = {}) {
-    std::vector<std::string> a{"simulate", "--model", model, "--x0", x0, "--duration", grid_d, "--rate", grid_r,
-                               "--out", "L.csv"};
-    a.insert(a.end(), extra.begin(), extra.end());
-    return a;
-  };
-  const std::string rest = "0,0.5,0.5,0,0,0";
-  std::vector<Reproducer> t;
+// 0.2 s of simulation at 10 Hz from `x0`, into L.csv.
+std::vector<std::string> sim(const std::string& model, const std::string& x0, std::vector<std::string> extra = {}) {
+  std::vector<std::string> a{"simulate", "--model", model, "--x0", x0, "--duration", "0.2", "--rate", "10",
+                             "--out", "L.csv"};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+const std::string rest = "0,0.5,0.5,0,0,0";
+
+// Model magnitudes (docs/formats.md, Limits), initial states and noise levels.
+void addMagnitudeRows(std::vector<Reproducer>& t) {
   auto model = [&](const std::string& name, const std::string& pointer, double value, bool refused,
                    std::vector<std::string> words) {
     t.push_back({name, {{"M.json", modelWith(pointer, value)}}, sim("M.json", rest), refused, std::move(words), 1.0});
@@ -388,7 +390,10 @@ std::vector<Reproducer> reproducers() {
   t.push_back({"noise-qd just above 1e3", {}, sim(m, rest, {"--noise-qd", "1000.0000000000001"}), true,
                {"--noise-qd", "1000 rad/s"}});
 
-  // Problem files: intervals, the NLopt SLSQP cap, states.
+}
+
+// Problem files: intervals, the NLopt SLSQP cap, states.
+void addProblemRows(std::vector<Reproducer>& t) {
   const std::vector<std::string> opt{"optimize", "--problem", "P.json", "--out", "T.csv"};
   t.push_back({"intervals 100000", {{"P.json", mt1With([](json& j) { j["transcription"]["intervals"] = 100000; })}},
                opt, true, {"P.json: transcription.intervals", "1 to 4000", "100000"}});
@@ -400,8 +405,11 @@ std::vector<Reproducer> reproducers() {
                true, {"P.json: initial_state", "q1 = 1e+308"}});
   t.push_back({"final_state qd beyond 1e3", {{"P.json", mt1With([](json& j) { j["final_state"][4] = -2e3; })}}, opt,
                true, {"P.json: final_state", "qd2 = -2000.0"}});
+}
 
-  // The issue's other reproducers, already fixed: they must stay fixed.
+// The issue's other reproducers, already fixed: they must stay fixed.
+void addFixedRows(std::vector<Reproducer>& t) {
+  const std::string m = defaultModel();
   std::string huge_times = "t,q1,q2,q3,qd1,qd2,qd3,u1,u2,u3\n";
   for (int k = 0; k < 6; ++k) huge_times += json(k * 1e300).dump() + ",0,0,0,0,0,0,0,0,0\n";
   t.push_back({"identify, times 0, 1e300, 2e300 ...", {{"L.csv", huge_times}},
@@ -442,13 +450,20 @@ std::vector<Reproducer> reproducers() {
   t.push_back({"a duplicate key", {{"M.json", duplicate}}, sim("M.json", rest), true,
                {"M.json: links[0].density (link 1)", "duplicate key"}});
 
-  // The rest of the issue's list, re-walked against HEAD.
+}
+
+// The rest of the issue's list, re-walked against HEAD.
+void addRewalkedRows(std::vector<Reproducer>& t) {
+  const std::string m = defaultModel();
+  auto model = [&](const std::string& name, const std::string& pointer, double value, std::vector<std::string> words) {
+    t.push_back({name, {{"M.json", modelWith(pointer, value)}}, sim("M.json", rest), true, std::move(words), 1.0});
+  };
   const std::vector<std::string> dyn{"dynamics", "--model", "M.json", "--states", "S.csv", "--out", "D.csv"};
   t.push_back({"dynamics on a model with gravity 1e30", {{"M.json", modelWith("/gravity", 1e30)}, {"S.csv", kStates}},
                dyn, true, {"M.json: gravity", "1000.0 m/s^2", "1e+30"}});
   t.push_back({"dynamics on a model with friction 1e7", {{"M.json", modelWith("/friction", 1e7)}, {"S.csv", kStates}},
                dyn, true, {"M.json: friction", "10000.0 N m s/rad"}});
-  model("gravity 1e10 (15 s for 0.5 s of motion)", "/gravity", 1e10, true, {"M.json: gravity", "1000.0 m/s^2"});
+  model("gravity 1e10 (15 s for 0.5 s of motion)", "/gravity", 1e10, {"M.json: gravity", "1000.0 m/s^2"});
   json no_gravity = exampleModel(), no_friction = exampleModel();
   no_gravity.erase("gravity");
   no_friction.erase("friction");
@@ -502,6 +517,14 @@ std::vector<Reproducer> reproducers() {
                {"optimize", "--problem", "P.json", "--out", "T.csv", "--summary", "S.json", "--ipopt",
                 "linear_solver=ma57"},
                true, {"Ipopt refused an option", "MA57 not available", "nothing written"}});  // Debian builds no HSL
+}
+
+std::vector<Reproducer> reproducers() {
+  std::vector<Reproducer> t;
+  addMagnitudeRows(t);
+  addProblemRows(t);
+  addFixedRows(t);
+  addRewalkedRows(t);
   return t;
 }
 
