@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <utility>
@@ -519,6 +520,15 @@ void addRewalkedRows(std::vector<Reproducer>& t) {
                true, {"Ipopt refused an option", "MA57 not available", "nothing written"}});  // Debian builds no HSL
 }
 
+// The time limits are the issue's, for the release build. Under the sanitizers (preset asan sets
+// ARMOPT_TEST_TIME_SCALE) the same work runs several times slower, and what that run checks is
+// memory and undefined behaviour, not the budget.
+double reproducerTimeScale() {
+  const char* v = std::getenv("ARMOPT_TEST_TIME_SCALE");
+  const double scale = v ? std::atof(v) : 1.0;
+  return scale >= 1.0 ? scale : 1.0;
+}
+
 std::vector<Reproducer> reproducers() {
   std::vector<Reproducer> t;
   addMagnitudeRows(t);
@@ -555,7 +565,7 @@ TEST_F(CliReproducers, EveryCaseOfIssue10) {
     const RunResult r = run(command);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::printf("  %-40s exit %3d  %.3f s\n", c.name.c_str(), r.code, seconds);
-    EXPECT_LT(seconds, c.max_seconds) << r.command;
+    EXPECT_LT(seconds, c.max_seconds * reproducerTimeScale()) << r.command;
     EXPECT_LT(r.code, 128) << "killed by a signal: " << r.command;
     if (!c.refused) {
       expectSuccess(r);
