@@ -6,7 +6,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <random>
 #include <span>
 #include <stdexcept>
@@ -139,11 +138,7 @@ void validate(const Model& model, const Eigen::VectorXd& x0, const Input& input,
 // (dopri5.f, NSTIFF: h * lambda > 3.25) would also flag a stiff run that does finish (a light
 // link under friction 1e3: ~1e6 steps for 1 s), so the test here is whether the run can finish.
 class PaceGuard {
-  static std::string brief(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", v);
-    return buf;
-  }
+  static std::string brief(double v) { return core::shortNumber(v, 3); }
 
  public:
   PaceGuard(const core::IntegratorStats& stats, double t_end, long max_steps)

@@ -8,8 +8,19 @@
 #include <Eigen/Core>
 
 #include "armopt/optimal_control/dynamics_interface.hpp"
+#include "armopt/optimal_control/problem.hpp"
 
 namespace armopt::optimal_control::testing {
+
+/// Rest to rest from 0 to 1 in T = 1 (x = (position, velocity)); with the cost integral u^2 on the
+/// double integrator, u* = 6 - 12 t, J* = 12.
+inline Problem restToRest() {
+  Problem p;
+  p.initial_state = Eigen::Vector2d(0.0, 0.0);
+  p.final_state = Eigen::Vector2d(1.0, 0.0);
+  p.duration = 1.0;
+  return p;
+}
 
 /// x = (position, velocity), xdot = (v, u).
 class DoubleIntegrator : public ContinuousDynamics {

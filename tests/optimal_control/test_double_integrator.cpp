@@ -16,14 +16,7 @@ namespace oc = armopt::optimal_control;
 
 namespace {
 
-// Rest to rest from 0 to 1 in T = 1, cost integral u^2: u* = 6 - 12 t, J* = 12.
-oc::Problem rest_to_rest() {
-  oc::Problem p;
-  p.initial_state = Eigen::Vector2d(0.0, 0.0);
-  p.final_state = Eigen::Vector2d(1.0, 0.0);
-  p.duration = 1.0;
-  return p;
-}
+using oc::testing::restToRest;  // u* = 6 - 12 t, J* = 12
 
 oc::Problem with_control_bound(oc::Problem p, double umax) {
   p.u_lower = Eigen::VectorXd::Constant(1, -umax);
@@ -43,7 +36,7 @@ TEST(DoubleIntegrator, TrapezoidalCostConvergesAtSecondOrder) {
   double err[3];
   const int N[3] = {10, 20, 40};
   for (int i = 0; i < 3; ++i) {
-    const oc::TrapezoidalCollocation tr(di, rest_to_rest(), N[i]);
+    const oc::TrapezoidalCollocation tr(di, restToRest(), N[i]);
     const oc::Result r = ipopt(tr);
     ASSERT_TRUE(r.success) << r.status;
     err[i] = std::abs(r.cost - 12.0);
@@ -58,7 +51,7 @@ TEST(DoubleIntegrator, TrapezoidalCostConvergesAtSecondOrder) {
 
 TEST(DoubleIntegrator, HermiteSimpsonIsExact) {
   for (int N : {5, 10, 20}) {
-    const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), N);
+    const oc::HermiteSimpsonCollocation tr(di, restToRest(), N);
     const oc::Result r = ipopt(tr);
     ASSERT_TRUE(r.success) << r.status;
     EXPECT_NEAR(r.cost, 12.0, 1e-8) << "N = " << N;
@@ -73,7 +66,7 @@ TEST(DoubleIntegrator, HermiteSimpsonIsExact) {
 }
 
 TEST(DoubleIntegrator, NonUniformMeshHermiteSimpsonIsExact) {
-  const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), oc::Mesh({1.0, 3.0, 0.5, 2.0, 1.0}));
+  const oc::HermiteSimpsonCollocation tr(di, restToRest(), oc::Mesh({1.0, 3.0, 0.5, 2.0, 1.0}));
   const oc::Result r = ipopt(tr);
   ASSERT_TRUE(r.success) << r.status;
   EXPECT_NEAR(r.cost, 12.0, 1e-8);
@@ -82,7 +75,7 @@ TEST(DoubleIntegrator, NonUniformMeshHermiteSimpsonIsExact) {
 }
 
 TEST(DoubleIntegrator, LimitedMemoryHessianConverges) {
-  const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), 10);
+  const oc::HermiteSimpsonCollocation tr(di, restToRest(), 10);
   oc::IpoptOptions o;
   o.hessian = oc::HessianMode::LimitedMemory;
   const oc::Result r = ipopt(tr, o);
@@ -92,7 +85,7 @@ TEST(DoubleIntegrator, LimitedMemoryHessianConverges) {
 }
 
 TEST(DoubleIntegrator, ExactHessianIsReportedAsExact) {
-  const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), 5);
+  const oc::HermiteSimpsonCollocation tr(di, restToRest(), 5);
   EXPECT_EQ(ipopt(tr).hessian, "exact");
 }
 
@@ -101,7 +94,7 @@ TEST(DoubleIntegrator, ExactHessianIsReportedAsExact) {
 // off, 29h/6 instead of 5h for N = 10, but Simpson's rule still gets the distance right), while
 // the trapezoidal T_N - 2 falls at second order (about 2/N^2).
 TEST(DoubleIntegrator, MinimumTimeBangBang) {
-  oc::Problem p = with_control_bound(rest_to_rest(), 1.0);
+  oc::Problem p = with_control_bound(restToRest(), 1.0);
   p.free_time = oc::FreeTime{0.5, 5.0};
   p.cost = {0.0, 1.0, 0.0};
   double trap_error[2];
@@ -128,7 +121,7 @@ TEST(DoubleIntegrator, MinimumTimeBangBang) {
 // Cost 2.25 T + integral u^2: for each T the best effort is 12/T^3, so T* = (36/2.25)^(1/4) = 2,
 // J* = 4.5 + 1.5 = 6. Hermite-Simpson is exact for it at any N.
 TEST(DoubleIntegrator, FreeTimeWithEffortHasClosedForm) {
-  oc::Problem p = rest_to_rest();
+  oc::Problem p = restToRest();
   p.free_time = oc::FreeTime{0.5, 5.0, 1.0};
   p.cost = {1.0, 2.25, 0.0};
   const oc::HermiteSimpsonCollocation tr(di, p, 8);
@@ -141,7 +134,7 @@ TEST(DoubleIntegrator, FreeTimeWithEffortHasClosedForm) {
 
 // Minimum peak |u| in T = 1: bang-bang with |u| = 4.
 TEST(DoubleIntegrator, MinimumPeak) {
-  oc::Problem p = rest_to_rest();
+  oc::Problem p = restToRest();
   p.cost = {0.0, 0.0, 1.0};
   for (int N : {10, 40}) {
     const oc::HermiteSimpsonCollocation tr(di, p, N);
@@ -155,7 +148,7 @@ TEST(DoubleIntegrator, MinimumPeak) {
 
 // Reaching 1 needs |u| >= 4 somewhere; |u| <= 0.1 reaches at most 0.025.
 TEST(DoubleIntegrator, InfeasibleIsReportedAsInfeasible) {
-  const oc::HermiteSimpsonCollocation tr(di, with_control_bound(rest_to_rest(), 0.1), 10);
+  const oc::HermiteSimpsonCollocation tr(di, with_control_bound(restToRest(), 0.1), 10);
   const oc::Result r = ipopt(tr);
   EXPECT_FALSE(r.success);
   EXPECT_EQ(r.status, "Infeasible_Problem_Detected");
@@ -163,7 +156,7 @@ TEST(DoubleIntegrator, InfeasibleIsReportedAsInfeasible) {
 }
 
 TEST(DoubleIntegrator, NloptSlsqpAgreesWithIpopt) {
-  const oc::Problem p = with_control_bound(rest_to_rest(), 5.0);  // the bound is active near t = 0, 1
+  const oc::Problem p = with_control_bound(restToRest(), 5.0);  // the bound is active near t = 0, 1
   const oc::TrapezoidalCollocation trap(di, p, 10);
   const oc::HermiteSimpsonCollocation hs(di, p, 10);
   for (const oc::Transcription* tr : {static_cast<const oc::Transcription*>(&trap),
@@ -181,7 +174,7 @@ TEST(DoubleIntegrator, NloptSlsqpAgreesWithIpopt) {
 }
 
 TEST(DoubleIntegrator, NloptAuglagAgreesWithIpopt) {
-  const oc::HermiteSimpsonCollocation tr(di, rest_to_rest(), 5);
+  const oc::HermiteSimpsonCollocation tr(di, restToRest(), 5);
   oc::NloptOptions o;
   o.algorithm = "AUGLAG";
   const oc::Result b = oc::solveNlopt(tr, tr.initialGuess(), o);
@@ -194,7 +187,7 @@ TEST(DoubleIntegrator, NloptAuglagAgreesWithIpopt) {
 // docs/formats.md, Limits: LD_SLSQP is refused above NloptOptions::max_slsqp_variables free
 // variables (its dense subproblems cannot be interrupted by maxtime) and runs at the cap.
 TEST(DoubleIntegrator, NloptSlsqpVariableCapAtItsBoundary) {
-  const oc::TrapezoidalCollocation tr(di, with_control_bound(rest_to_rest(), 5.0), 10);
+  const oc::TrapezoidalCollocation tr(di, with_control_bound(restToRest(), 5.0), 10);
   oc::NloptOptions o;
   EXPECT_EQ(o.max_slsqp_variables, 400);
   EXPECT_EQ(o.max_seconds, 60.0);

@@ -15,6 +15,7 @@
 #include "armopt/optimal_control/ipopt_solver.hpp"
 #include "armopt/optimal_control/nlopt_solver.hpp"
 #include "armopt/optimal_control/transcription.hpp"
+#include "optimal_control/systems.hpp"
 
 namespace oc = armopt::optimal_control;
 
@@ -65,14 +66,7 @@ class StiffeningGain : public oc::ContinuousDynamics {
   mutable int throws_ = 0;  // the transcription calls the dynamics from one thread
 };
 
-// Rest to rest from 0 to 1 in T = 1, cost integral u^2, on 10 Hermite-Simpson intervals.
-oc::Problem restToRest() {
-  oc::Problem p;
-  p.initial_state = Eigen::Vector2d(0.0, 0.0);
-  p.final_state = Eigen::Vector2d(1.0, 0.0);
-  p.duration = 1.0;
-  return p;
-}
+using oc::testing::restToRest;  // rest to rest from 0 to 1 in T = 1, cost integral u^2
 
 constexpr double kTrap = 4.0;
 
